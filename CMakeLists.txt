@@ -1,0 +1,65 @@
+cmake_minimum_required(VERSION 3.25)
+project(hybridlearn VERSION 0.1.0 DESCRIPTION "Low-dimensional learning for complex robots: a vectorised hybrid-system trainer" LANGUAGES CXX)
+
+option(HYBRIDLEARN_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HYBRIDLEARN_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(HYBRIDLEARN_NATIVE "Compile for this machine's instruction set (-march=native)" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Dependencies: Debian packages only (scripts/install-deps.sh), found with find_package.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(SUNDIALS 6.4 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_library(hybridlearn_warnings INTERFACE)
+target_compile_options(hybridlearn_warnings INTERFACE -Wall -Wextra -Wpedantic)
+
+add_library(hybridlearn
+  core/src/batch.cpp
+  core/src/boundary_set.cpp
+  core/src/brockett.cpp
+  core/src/controller_set.cpp
+  core/src/hybrid_system.cpp
+  core/src/learner.cpp
+  core/src/learner_params.cpp
+  core/src/polytope.cpp
+  core/src/problem.cpp
+  kernels/src/brockett.cpp
+  integrators/src/analytic.cpp
+  integrators/src/cvode_integrator.cpp
+  integrators/src/cvode_session.cpp
+)
+add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
+target_include_directories(hybridlearn PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/kernels/include>
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/integrators/include>
+  $<INSTALL_INTERFACE:include>)
+target_link_libraries(hybridlearn
+  PUBLIC Eigen3::Eigen
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
+          hybridlearn_warnings)
+# -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without pulling in an OpenMP runtime.
+target_compile_options(hybridlearn PRIVATE -fopenmp-simd)
+if(HYBRIDLEARN_NATIVE)
+  target_compile_options(hybridlearn PRIVATE -march=native)
+endif()
+
+add_executable(hybridlearn_cli cli/main.cpp cli/trace_csv.cpp)
+set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
+
+if(HYBRIDLEARN_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(HYBRIDLEARN_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

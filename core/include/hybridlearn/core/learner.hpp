@@ -1,0 +1,69 @@
+#pragma once
+// Algorithm 1 of the paper for every lane of a batch: Q-learning over boundary-controller pairs
+// (update (10)), directed exploration from the variance of recent updates, finite-difference
+// boundary ascent, limit-cycle detection, then a greedy evaluation with everything frozen.
+// See docs/algorithm.md for each equation's place here and for the readings chosen.
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/integrator.hpp"
+
+namespace hybridlearn {
+
+// One row per boundary hit of a traced lane: everything Fig. 3 plots.
+struct TraceRow {
+  int lane = 0;
+  long hit = 0;             // hit number within the lane (learning hits, then evaluation hits)
+  double t = 0.0;
+  const double* x = nullptr;  // (n_state) x_I then x_E at the hit, contiguous
+  int n_internal = 0, n_external = 0;
+  double reward = 0.0;      // the reward of the segment that just ended
+  int beta = 0;             // boundary hit (1-based, as in the paper)
+  int xi = 0;               // controller chosen there (1-based)
+  double sigma2 = 0.0;      // the exploration statistic sigma^2(beta) of that decision
+  bool explore = false;
+  bool evaluating = false;
+};
+
+class TraceSink {
+ public:
+  virtual ~TraceSink() = default;
+  virtual bool wants(int lane) const = 0;
+  virtual void row(const TraceRow& r) = 0;
+};
+
+class Learner final : public HitHandler {
+ public:
+  explicit Learner(TraceSink* trace = nullptr) : trace_(trace) {}
+  // Chooses every lane's first controller (beta = 0: every controller valid, all unexplored).
+  void start(LearnerBatch& b);
+  void on_hits(LearnerBatch& b, std::span<const int> lanes) override;
+
+  // Exposed for tests: the decision at boundary state s for a lane whose state is x (n_ode rows
+  // of the batch layout).
+  struct Decision {
+    int xi = -1;
+    bool explore = false;
+    double sigma2 = 0.0;
+  };
+  Decision decide(LearnerBatch& b, int lane, int s, bool learning);
+  // sigma^2 of one pair (sigma_inf^2 while it has fewer than sigma_n^2 updates).
+  static double pair_variance(const LearnerBatch& b, int lane, int s, int a);
+  static double value_variance(const LearnerBatch& b, int lane, int s);
+
+ private:
+  void process(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
+  void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
+  void allowed_controllers(LearnerBatch& b, int lane, int s);
+  TraceSink* trace_;
+  // scratch, reused across calls
+  std::vector<int> allowed_, near_faces_;
+  std::vector<double> weights_, gather_x_, gather_u_, gather_p_, gather_dx_, xrow_;
+};
+
+// Learns every lane to the end (learning, then greedy evaluation) and fills batch.results.
+void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr);
+
+}  // namespace hybridlearn

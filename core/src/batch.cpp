@@ -1,0 +1,144 @@
+#include "hybridlearn/core/batch.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "hybridlearn/core/error.hpp"
+
+namespace hybridlearn {
+
+LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const std::vector<LearnerParams>& params,
+                           const std::vector<std::uint64_t>& seeds)
+    : params_(params) {
+  if (problems.empty()) throw ValidationError("batch", "needs at least one learner");
+  if (params.size() != problems.size() || seeds.size() != problems.size())
+    throw ValidationError("batch", "problems, params and seeds must have one entry per learner");
+  system_ = problems.front().system;
+  if (!system_) throw ValidationError("learner 1", "has no system");
+  lanes_ = static_cast<int>(problems.size());
+  stride_ = padded_lanes(lanes_);
+  const HybridSystem& s = *system_;
+  shape_.n_internal = s.n_internal();
+  shape_.n_external = s.n_external();
+  shape_.n_input = s.n_input();
+  shape_.n_params = s.n_params();
+  shape_.eta = problems.front().boundaries.size();
+  shape_.k = problems.front().controllers.size();
+  shape_.window = params.front().sigma_n2;
+  int period = 0;
+  for (const auto& p : params) period = std::max(period, p.max_cycle_period ? p.max_cycle_period : 2 * shape_.eta);
+  shape_.period = period;
+
+  std::vector<ValidSets> valid_sets;
+  valid_sets.reserve(problems.size());
+  for (int l = 0; l < lanes_; ++l) {
+    const std::string who = "learner " + std::to_string(l + 1);
+    try {
+      validate_params(params[static_cast<std::size_t>(l)]);
+      if (problems[static_cast<std::size_t>(l)].system != system_)
+        throw ValidationError("system", "every learner of a batch must share one system object");
+      valid_sets.push_back(validate_problem(problems[static_cast<std::size_t>(l)]));
+    } catch (const ValidationError& e) {
+      throw ValidationError(who + ": " + e.culprit(), e.reason());
+    }
+    const auto& p = problems[static_cast<std::size_t>(l)];
+    if (p.boundaries.size() != shape_.eta || p.controllers.size() != shape_.k)
+      throw ValidationError(who, "every learner of a batch needs the same eta and k");
+    if (params[static_cast<std::size_t>(l)].sigma_n2 != shape_.window)
+      throw ValidationError(who + ": sigma_n2", "every learner of a batch needs the same window length");
+  }
+
+  const auto S = static_cast<std::size_t>(stride_);
+  const auto n_ode = static_cast<std::size_t>(shape_.n_ode()), nI = static_cast<std::size_t>(shape_.n_internal),
+             m = static_cast<std::size_t>(shape_.n_input), eta = static_cast<std::size_t>(shape_.eta),
+             k = static_cast<std::size_t>(shape_.k), W = static_cast<std::size_t>(shape_.window),
+             P = static_cast<std::size_t>(shape_.period);
+  x.assign(n_ode * S, 0.0);
+  t.assign(S, 0.0);
+  u.assign(m * S, 0.0);
+  sys_params.assign(std::max<std::size_t>(1, static_cast<std::size_t>(shape_.n_params)) * S, 0.0);
+  hit.assign(S, -1);
+  seg_t0.assign(S, 0.0);
+  seg_r0.assign(S, 0.0);
+  controllers.assign(k * m * S, 0.0);
+  normals.assign(eta * nI * S, 0.0);
+  centre.assign(nI * S, 0.0);
+  offsets.assign(eta * S, 0.0);
+  offset_min.assign(eta * S, 0.0);
+  offset_max.assign(eta * S, 0.0);
+  valid.assign((eta + 1) * k * S, 0);
+  corner_eps.assign(S, 0.0);
+  q.assign((eta + 1) * k * S, 0.0);
+  q_hist.assign((eta + 1) * k * W * S, 0.0);
+  q_count.assign((eta + 1) * k * S, 0);
+  v_hist.assign((eta + 1) * W * S, 0.0);
+  v_count.assign((eta + 1) * S, 0);
+  beta.assign(S, 0);
+  xi.assign(S, 0);
+  rng.assign(4 * S, 0);
+  phase.assign(S, LanePhase::done);  // padding lanes are never active
+  explored.assign(S, 0);
+  hits.assign(S, 0);
+  explore_hits.assign(S, 0);
+  streak.assign(S, 0);
+  converged_at.assign(S, -1);
+  cycle_ring.assign((P + 1) * S, -1);
+  cycle_match.assign(P * S, 0);
+  eval_hits.assign(S, 0);
+  eval_t0.assign(S, 0.0);
+  eval_r0.assign(S, 0.0);
+  steps.assign(S, 0);
+  rhs_evals.assign(S, 0);
+  corner_fallbacks.assign(S, 0);
+  results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
+  for (int l = 0; l < lanes_; ++l)
+    load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
+              seeds[static_cast<std::size_t>(l)]);
+}
+
+void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& vs, std::uint64_t seed) {
+  const int nI = shape_.n_internal, m = shape_.n_input, eta = shape_.eta, k = shape_.k;
+  for (int j = 0; j < shape_.n_internal + shape_.n_external; ++j) x[at(j, l)] = p.initial_state[j];
+  x[at(shape_.n_internal + shape_.n_external, l)] = 0.0;
+  for (int j = 0; j < shape_.n_params; ++j) sys_params[at(j, l)] = p.params[j];
+  for (int a = 0; a < k; ++a)
+    for (int j = 0; j < m; ++j) controllers[at(a * m + j, l)] = p.controllers.inputs(a, j);
+  for (int i = 0; i < eta; ++i) {
+    for (int j = 0; j < nI; ++j) normals[at(i * nI + j, l)] = p.boundaries.normals(i, j);
+    offsets[at(i, l)] = p.boundaries.offsets[i];
+    offset_min[at(i, l)] = p.boundaries.offset_min[i];
+    offset_max[at(i, l)] = p.boundaries.offset_max[i];
+  }
+  for (int j = 0; j < nI; ++j) centre[at(j, l)] = p.boundaries.centre[j];
+  for (int s = 0; s <= eta; ++s)
+    for (int a = 0; a < k; ++a) valid[at(s * k + a, l)] = vs.valid(s, a) ? 1 : 0;
+  const double width = (p.system->upper() - p.system->lower()).maxCoeff();
+  corner_eps[static_cast<std::size_t>(l)] = params_[static_cast<std::size_t>(l)].corner_eps * width;
+  const RngState r = rng_seed(seed, RngStream::learner);
+  for (int w = 0; w < 4; ++w) rng[at(w, l)] = r.s[w];
+  phase[static_cast<std::size_t>(l)] = LanePhase::learning;
+  results[static_cast<std::size_t>(l)].seed = seed;
+}
+
+int LearnerBatch::active_count() const noexcept {
+  int c = 0;
+  for (int l = 0; l < lanes_; ++l) c += active(l) ? 1 : 0;
+  return c;
+}
+
+void LearnerBatch::fail_lane(int lane, std::string reason) {
+  auto& r = results[static_cast<std::size_t>(lane)];
+  r.failed = true;
+  r.failure = std::move(reason);
+  r.learning_hits = hits[static_cast<std::size_t>(lane)];
+  r.explore_hits = explore_hits[static_cast<std::size_t>(lane)];
+  r.sim_time = t[static_cast<std::size_t>(lane)];
+  r.integrator_steps = steps[static_cast<std::size_t>(lane)];
+  r.rhs_evals = rhs_evals[static_cast<std::size_t>(lane)];
+  r.corner_fallbacks = corner_fallbacks[static_cast<std::size_t>(lane)];
+  r.converged = converged_at[static_cast<std::size_t>(lane)] >= 0;
+  r.iterations = converged_at[static_cast<std::size_t>(lane)];
+  phase[static_cast<std::size_t>(lane)] = LanePhase::failed;
+}
+
+}  // namespace hybridlearn

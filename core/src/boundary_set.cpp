@@ -1,0 +1,127 @@
+#include "hybridlearn/core/boundary_set.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/polytope.hpp"
+
+namespace hybridlearn {
+namespace {
+
+std::string num(double v) {
+  std::ostringstream s;
+  s.precision(6);
+  s << v;
+  return s.str();
+}
+
+std::string bname(int i) { return "boundary " + std::to_string(i + 1); }
+
+// Right-hand side of A x <= b for the polytope at offsets h: b_i = h_i + d_i.centre.
+Eigen::VectorXd rhs(const BoundarySet& b, const Eigen::VectorXd& h) { return h + b.normals * b.centre; }
+
+}  // namespace
+
+BoundarySet BoundarySet::regular_polygon(int eta, const Eigen::Vector2d& centre, double offset_min, double offset_max) {
+  BoundarySet b;
+  b.normals.resize(eta, 2);
+  for (int i = 0; i < eta; ++i) {
+    const double a = 2.0 * std::numbers::pi * i / eta;
+    // Snap rounding residue (cos(pi/2) = 6e-17) to 0, so a controller along a boundary stays
+    // tangential and is not taken for an inward one by condition (3).
+    auto snap = [](double v) { return std::abs(v) < 1e-15 ? 0.0 : v; };
+    b.normals(i, 0) = snap(std::cos(a));
+    b.normals(i, 1) = snap(std::sin(a));
+  }
+  b.centre = centre;
+  b.offset_min = Eigen::VectorXd::Constant(eta, offset_min);
+  b.offset_max = Eigen::VectorXd::Constant(eta, offset_max);
+  b.offsets = Eigen::VectorXd::Constant(eta, offset_max);
+  return b;
+}
+
+BoundarySet BoundarySet::axis_aligned(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, double min_fraction) {
+  const int n = static_cast<int>(lower.size());
+  BoundarySet b;
+  b.normals = Eigen::MatrixXd::Zero(2 * n, n);
+  b.centre = 0.5 * (lower + upper);
+  b.offset_min.resize(2 * n);
+  b.offset_max.resize(2 * n);
+  for (int j = 0; j < n; ++j) {
+    b.normals(2 * j, j) = 1.0;
+    b.normals(2 * j + 1, j) = -1.0;
+    const double half = 0.5 * (upper[j] - lower[j]);
+    b.offset_max[2 * j] = b.offset_max[2 * j + 1] = half;
+    b.offset_min[2 * j] = b.offset_min[2 * j + 1] = min_fraction * half;
+  }
+  b.offsets = b.offset_max;
+  return b;
+}
+
+void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
+  const int n = static_cast<int>(lower.size());
+  const int eta = b.size();
+  if (b.normals.cols() != n)
+    throw ValidationError("boundary set", "normals have " + std::to_string(b.normals.cols()) +
+                                              " components, but n_I = " + std::to_string(n));
+  if (b.centre.size() != n)
+    throw ValidationError("boundary set", "centre has " + std::to_string(b.centre.size()) +
+                                              " components, but n_I = " + std::to_string(n));
+  if (b.offsets.size() != eta || b.offset_min.size() != eta || b.offset_max.size() != eta)
+    throw ValidationError("boundary set", "offsets, offset_min and offset_max need eta = " + std::to_string(eta) +
+                                              " entries each");
+  if (eta < n + 1)
+    throw ValidationError("boundary set", "eta = " + std::to_string(eta) + " boundaries, but n_I = " +
+                                              std::to_string(n) + " needs at least n_I + 1 = " +
+                                              std::to_string(n + 1) + " to enclose a polytope");
+  for (int j = 0; j < n; ++j)
+    if (!std::isfinite(b.centre[j])) throw ValidationError("boundary set", "centre is not finite");
+  for (int i = 0; i < eta; ++i) {
+    for (int j = 0; j < n; ++j)
+      if (!std::isfinite(b.normals(i, j))) throw ValidationError(bname(i), "normal is not finite");
+    if (!std::isfinite(b.offsets[i]) || !std::isfinite(b.offset_min[i]) || !std::isfinite(b.offset_max[i]))
+      throw ValidationError(bname(i), "offset or its range is not finite");
+    const double len = b.normals.row(i).norm();
+    if (std::abs(len - 1.0) > 1e-9)
+      throw ValidationError(bname(i), "normal has length " + num(len) + ", expected a unit normal");
+    if (b.offset_min[i] > b.offset_max[i])
+      throw ValidationError(bname(i), "offset range [" + num(b.offset_min[i]) + ", " + num(b.offset_max[i]) +
+                                          "] is empty");
+    if (b.offsets[i] < b.offset_min[i] || b.offsets[i] > b.offset_max[i])
+      throw ValidationError(bname(i), "offset " + num(b.offsets[i]) + " lies outside its range [" +
+                                          num(b.offset_min[i]) + ", " + num(b.offset_max[i]) + "]");
+  }
+
+  const double width = (upper - lower).maxCoeff();
+  // D-bar = {x : A x < b} grows with every offset, so emptiness is checked at the smallest
+  // offsets and containment in the box at the largest: then every offset in range is fine.
+  const ChebyshevResult inner = chebyshev_centre(b.normals, rhs(b, b.offset_min), width);
+  if (inner.status != LpStatus::optimal || !(inner.radius > 1e-12 * width))
+    throw ValidationError("boundary set", "D-bar is empty at the smallest offsets: no point lies strictly inside "
+                                          "every boundary");
+  const Eigen::VectorXd bmax = rhs(b, b.offset_max);
+  for (int j = 0; j < n; ++j) {
+    for (int sgn : {+1, -1}) {
+      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+      c[j] = sgn;
+      const LpResult r = maximize_linear(c, b.normals, bmax);
+      const std::string axis = std::string(sgn > 0 ? "+" : "-") + "x_I[" + std::to_string(j + 1) + "]";
+      if (r.status == LpStatus::unbounded)
+        throw ValidationError("boundary set", "D-bar is unbounded along " + axis +
+                                                  " (not a closed convex polytope: is a normal pointing into D-bar?)");
+      if (r.status != LpStatus::optimal) throw ValidationError("boundary set", "D-bar is empty at the largest offsets");
+      const double limit = sgn > 0 ? upper[j] : -lower[j];
+      if (r.value > limit + 1e-9 * width)
+        throw ValidationError("boundary set", "at the largest offsets D-bar reaches " + axis + " = " +
+                                                  num(sgn * r.value) + ", outside the bounds [" + num(lower[j]) +
+                                                  ", " + num(upper[j]) + "]");
+    }
+  }
+  // A boundary cut off by the others (redundant) is allowed: with random initial offsets that is
+  // common (eta = 8), and it becomes a face again as the others move out.
+}
+
+}  // namespace hybridlearn

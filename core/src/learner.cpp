@@ -1,0 +1,362 @@
+#include "hybridlearn/core/learner.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <string>
+
+namespace hybridlearn {
+
+void lane_guards(const LearnerBatch& b, int lane, const double* x_lane_rows, std::size_t row_stride, double* g) {
+  const int nI = b.shape().n_internal, eta = b.shape().eta;
+  for (int i = 0; i < eta; ++i) {
+    double s = 0.0;
+    for (int j = 0; j < nI; ++j)
+      s += b.normals[b.at(i * nI + j, lane)] * (x_lane_rows[j * row_stride] - b.centre[b.at(j, lane)]);
+    g[i] = s - b.offsets[b.at(i, lane)];
+  }
+}
+
+namespace {
+
+// Population variance of the W values of a ring (the order of the ring does not matter).
+double ring_variance(const AlignedVector<double>& buf, const LearnerBatch& b, std::size_t row0, int W, int lane) {
+  double mean = 0.0;
+  for (int w = 0; w < W; ++w) mean += buf[b.at(static_cast<int>(row0) + w, lane)];
+  mean /= W;
+  double v = 0.0;
+  for (int w = 0; w < W; ++w) {
+    const double d = buf[b.at(static_cast<int>(row0) + w, lane)] - mean;
+    v += d * d;
+  }
+  return v / W;
+}
+
+double max_valid_q(const LearnerBatch& b, int lane, int s) {
+  const int k = b.shape().k;
+  double best = -std::numeric_limits<double>::infinity();
+  for (int a = 0; a < k; ++a)
+    if (b.valid[b.at(s * k + a, lane)]) best = std::max(best, b.q[b.at(s * k + a, lane)]);
+  return best;
+}
+
+std::string fmt(double v) {
+  std::ostringstream o;
+  o.precision(17);
+  o << v;
+  return o.str();
+}
+
+}  // namespace
+
+double Learner::pair_variance(const LearnerBatch& b, int lane, int s, int a) {
+  const int k = b.shape().k, W = b.shape().window;
+  const int pair = s * k + a;
+  if (b.q_count[b.at(pair, lane)] < W) return b.params(lane).sigma_inf2;
+  return ring_variance(b.q_hist, b, static_cast<std::size_t>(pair) * W, W, lane);
+}
+
+double Learner::value_variance(const LearnerBatch& b, int lane, int s) {
+  const int k = b.shape().k, W = b.shape().window;
+  for (int a = 0; a < k; ++a)
+    if (b.valid[b.at(s * k + a, lane)] && b.q_count[b.at(s * k + a, lane)] < W) return b.params(lane).sigma_inf2;
+  if (b.v_count[b.at(s, lane)] < W) return b.params(lane).sigma_inf2;
+  return ring_variance(b.v_hist, b, static_cast<std::size_t>(s) * W, W, lane);
+}
+
+// The controllers that may follow a hit of boundary state s: E(s), narrowed at a corner to those
+// that point inward at every face the state is within corner_eps of (our rule against Zeno
+// traps: a segment then lasts at least corner_eps / |d . f|, so time cannot stall). If no valid
+// controller does, the one that points most inward at the worst of those faces is used.
+void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
+  const BatchShape& sh = b.shape();
+  const int k = sh.k, nI = sh.n_internal, eta = sh.eta;
+  allowed_.clear();
+  near_faces_.clear();
+  std::vector<double>& g = weights_;  // reused as guard scratch here
+  g.resize(static_cast<std::size_t>(eta));
+  lane_guards(b, lane, &b.x[b.at(0, lane)], static_cast<std::size_t>(b.stride()), g.data());
+  const double eps = b.corner_eps[static_cast<std::size_t>(lane)];
+  for (int i = 0; i < eta; ++i)
+    if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
+  const bool corner = near_faces_.size() > (s > 0 ? 1u : 0u);
+  if (!corner) {
+    for (int a = 0; a < k; ++a)
+      if (b.valid[b.at(s * k + a, lane)]) allowed_.push_back(a);
+    return;
+  }
+  // Internal rates d x_I / dt of each candidate at the current state.
+  std::vector<int> cand;
+  for (int a = 0; a < k; ++a)
+    if (b.valid[b.at(s * k + a, lane)]) cand.push_back(a);
+  const int nc = static_cast<int>(cand.size());
+  const int m = sh.n_input, no = sh.n_ode();
+  gather_dx_.assign(static_cast<std::size_t>(no) * nc, 0.0);
+  if (b.system().internal_rate_is_input()) {
+    for (int c = 0; c < nc; ++c)
+      for (int j = 0; j < nI; ++j)
+        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+  } else {
+    gather_x_.resize(static_cast<std::size_t>(no) * nc);
+    gather_u_.resize(static_cast<std::size_t>(m) * nc);
+    gather_p_.assign(static_cast<std::size_t>(std::max(1, sh.n_params)) * nc, 0.0);
+    for (int c = 0; c < nc; ++c) {
+      for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nc + c] = b.x[b.at(j, lane)];
+      for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+      for (int j = 0; j < sh.n_params; ++j) gather_p_[static_cast<std::size_t>(j) * nc + c] = b.sys_params[b.at(j, lane)];
+    }
+    b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr,
+                    gather_dx_.data());
+  }
+  int best = -1;
+  double best_margin = -std::numeric_limits<double>::infinity();
+  for (int c = 0; c < nc; ++c) {
+    double margin = std::numeric_limits<double>::infinity();  // min over near faces of -d.f
+    for (int i : near_faces_) {
+      double dg = 0.0;
+      for (int j = 0; j < nI; ++j)
+        dg += b.normals[b.at(i * nI + j, lane)] * gather_dx_[static_cast<std::size_t>(j) * nc + c];
+      margin = std::min(margin, -dg);
+    }
+    if (margin > 0.0) allowed_.push_back(cand[c]);
+    if (margin > best_margin) {
+      best_margin = margin;
+      best = cand[c];
+    }
+  }
+  if (allowed_.empty() && best >= 0) {
+    allowed_.push_back(best);
+    ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+  }
+}
+
+Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
+  const LearnerParams& P = b.params(lane);
+  const int k = b.shape().k;
+  allowed_controllers(b, lane, s);
+  Decision d;
+  if (P.exploration == ExplorationRule::per_pair) {
+    double mx = 0.0;
+    for (int a = 0; a < k; ++a)
+      if (b.valid[b.at(s * k + a, lane)]) mx = std::max(mx, pair_variance(b, lane, s, a));
+    d.sigma2 = mx;
+  } else {
+    d.sigma2 = value_variance(b, lane, s);
+  }
+  const bool exploit = !learning || d.sigma2 < P.sigma_th2;
+  if (exploit) {
+    double best = -std::numeric_limits<double>::infinity();
+    for (int a : allowed_) {
+      const double v = b.q[b.at(s * k + a, lane)];
+      if (v > best) {  // ties: the lowest index
+        best = v;
+        d.xi = a;
+      }
+    }
+    d.explore = false;
+    return d;
+  }
+  // Explore: draw a valid controller with probability proportional to its pair variance.
+  weights_.resize(allowed_.size());
+  double total = 0.0;
+  for (std::size_t c = 0; c < allowed_.size(); ++c) {
+    weights_[c] = pair_variance(b, lane, s, allowed_[c]);
+    total += weights_[c];
+  }
+  RngState r;
+  for (int w = 0; w < 4; ++w) r.s[w] = b.rng[b.at(w, lane)];
+  const double draw = rng_uniform(r);
+  for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = r.s[w];
+  d.explore = true;
+  if (!(total > 0.0)) {  // every candidate has converged exactly: uniform
+    d.xi = allowed_[std::min(allowed_.size() - 1, static_cast<std::size_t>(draw * static_cast<double>(allowed_.size())))];
+    return d;
+  }
+  double acc = 0.0;
+  const double target = draw * total;
+  d.xi = allowed_.back();
+  for (std::size_t c = 0; c < allowed_.size(); ++c) {
+    acc += weights_[c];
+    if (target < acc) {
+      d.xi = allowed_[c];
+      break;
+    }
+  }
+  return d;
+}
+
+void Learner::begin_segment(LearnerBatch& b, int lane, int s, const Decision& d) {
+  const int m = b.shape().n_input;
+  const auto L = static_cast<std::size_t>(lane);
+  b.beta[L] = s;
+  b.xi[L] = d.xi;
+  b.explored[L] = d.explore ? 1 : 0;
+  for (int j = 0; j < m; ++j) b.u[b.at(j, lane)] = b.controllers[b.at(d.xi * m + j, lane)];
+  b.seg_t0[L] = b.t[L];
+  b.seg_r0[L] = b.x[b.at(b.system().reward_row(), lane)];
+}
+
+void Learner::start(LearnerBatch& b) {
+  for (int l = 0; l < b.lanes(); ++l)
+    if (b.active(l)) begin_segment(b, l, 0, decide(b, l, 0, true));
+}
+
+void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
+  const BatchShape& sh = b.shape();
+  const int no = sh.n_ode(), m = sh.n_input, np = sh.n_params;
+  const int nh = static_cast<int>(lanes.size());
+  if (nh == 0) return;
+  // Rates at the crossings (one flow call for all of them): they give the probe's dR / dp.
+  gather_x_.resize(static_cast<std::size_t>(no) * nh);
+  gather_u_.resize(static_cast<std::size_t>(m) * nh);
+  gather_p_.assign(static_cast<std::size_t>(std::max(1, np)) * nh, 0.0);
+  gather_dx_.resize(static_cast<std::size_t>(no) * nh);
+  for (int c = 0; c < nh; ++c) {
+    const int l = lanes[static_cast<std::size_t>(c)];
+    for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nh + c] = b.x[b.at(j, l)];
+    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nh + c] = b.u[b.at(j, l)];
+    for (int j = 0; j < np; ++j) gather_p_[static_cast<std::size_t>(j) * nh + c] = b.sys_params[b.at(j, l)];
+  }
+  b.system().flow(nh, nh, gather_x_.data(), gather_u_.data(), np ? gather_p_.data() : nullptr, gather_dx_.data());
+  std::vector<double> rates(gather_dx_);  // process() reuses the gather scratch
+  for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates.data() + c, static_cast<std::size_t>(nh));
+}
+
+void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {
+  const BatchShape& sh = b.shape();
+  const LearnerParams& P = b.params(lane);
+  const auto L = static_cast<std::size_t>(lane);
+  const int k = sh.k, nI = sh.n_internal, W = sh.window, no = sh.n_ode(), rrow = b.system().reward_row();
+  const double t = b.t[L];
+  const double r = b.x[b.at(rrow, lane)];
+  for (int j = 0; j < no; ++j)
+    if (!std::isfinite(b.x[b.at(j, lane)])) {
+      b.fail_lane(lane, "non-finite state component " + std::to_string(j + 1) + " at t=" + fmt(t));
+      return;
+    }
+  const int i = b.hit[L];
+  if (i < 0 || i >= sh.eta) {
+    b.fail_lane(lane, "integrator reported no boundary crossing at t=" + fmt(t));
+    return;
+  }
+  const double T = t - b.seg_t0[L];
+  if (!(T > 0.0)) {
+    b.fail_lane(lane, "zero-duration segment ending at boundary " + std::to_string(i + 1) + " at t=" + fmt(t));
+    return;
+  }
+  const int s_next = i + 1;
+  xrow_.resize(static_cast<std::size_t>(sh.n_internal + sh.n_external));
+  auto emit = [&](long hit_no, double reward, const Decision& d, bool evaluating) {
+    if (!trace_ || !trace_->wants(lane)) return;
+    for (int j = 0; j < sh.n_internal + sh.n_external; ++j) xrow_[static_cast<std::size_t>(j)] = b.x[b.at(j, lane)];
+    TraceRow row;
+    row.lane = lane;
+    row.hit = hit_no;
+    row.t = t;
+    row.x = xrow_.data();
+    row.n_internal = sh.n_internal;
+    row.n_external = sh.n_external;
+    row.reward = reward;
+    row.beta = s_next;
+    row.xi = d.xi + 1;
+    row.sigma2 = d.sigma2;
+    row.explore = d.explore;
+    row.evaluating = evaluating;
+    trace_->row(row);
+  };
+  const double seg_reward = P.reward == RewardKind::segment_mean ? (r - b.seg_r0[L]) / T : (r - b.seg_r0[L]);
+
+  if (b.phase[L] == LanePhase::evaluating) {
+    const long e = ++b.eval_hits[L];
+    if (e == P.eval_burn_in_hits) {
+      b.eval_t0[L] = t;
+      b.eval_r0[L] = r;
+    }
+    if (e >= P.eval_burn_in_hits + P.eval_hits) {
+      LaneResult& res = b.results[L];
+      res.greedy_rate = (r - b.eval_r0[L]) / (t - b.eval_t0[L]);
+      res.converged = b.converged_at[L] >= 0;
+      res.iterations = b.converged_at[L];
+      res.learning_hits = b.hits[L];
+      res.explore_hits = b.explore_hits[L];
+      res.sim_time = t;
+      res.integrator_steps = b.steps[L];
+      res.rhs_evals = b.rhs_evals[L];
+      res.corner_fallbacks = b.corner_fallbacks[L];
+      b.phase[L] = LanePhase::done;
+      emit(b.hits[L] + e, seg_reward, Decision{b.xi[L], false, 0.0}, true);
+      return;
+    }
+    const Decision d = decide(b, lane, s_next, false);
+    emit(b.hits[L] + e, seg_reward, d, true);
+    begin_segment(b, lane, s_next, d);
+    return;
+  }
+
+  // ---- learning: update (10) for the pair that produced this segment ----
+  const int s = b.beta[L], a = b.xi[L];
+  const int pair = s * k + a;
+  double& qsa = b.q[b.at(pair, lane)];
+  qsa += P.alpha * (seg_reward + P.gamma * max_valid_q(b, lane, s_next) - qsa);
+  const std::int32_t cnt = b.q_count[b.at(pair, lane)]++;
+  b.q_hist[b.at(pair * W + cnt % W, lane)] = qsa;
+  const std::int32_t vc = b.v_count[b.at(s, lane)]++;
+  b.v_hist[b.at(s * W + vc % W, lane)] = max_valid_q(b, lane, s);
+
+  // ---- boundary ascent (Section III-B) on the boundary just hit ----
+  if (P.step != BoundaryStep::frozen) {
+    RngState rs_;
+    for (int w = 0; w < 4; ++w) rs_.s[w] = b.rng[b.at(w, lane)];
+    const double sign = rng_uniform(rs_) < 0.5 ? -1.0 : 1.0;
+    for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = rs_.s[w];
+    const double dp = sign * P.delta_p;
+    double gdot = 0.0;  // d g_i / dt at the crossing: how fast the state meets the boundary
+    for (int j = 0; j < nI; ++j) gdot += b.normals[b.at(i * nI + j, lane)] * rate[static_cast<std::size_t>(j) * rs];
+    if (gdot > 1e-12) {
+      // Had boundary i stood dp further out, the segment would have flown dp / gdot longer and
+      // gathered R * dp / gdot more reward: dR. (First order in dp; exact for Brockett.)
+      const double dR = rate[static_cast<std::size_t>(rrow) * rs] * dp / gdot;
+      const double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
+      double& h = b.offsets[b.at(i, lane)];
+      h = std::clamp(h + step, b.offset_min[b.at(i, lane)], b.offset_max[b.at(i, lane)]);
+    }
+  }
+  const long n = ++b.hits[L];
+  if (b.explored[L]) ++b.explore_hits[L];
+
+  // ---- next controller, convergence ----
+  Decision d = decide(b, lane, s_next, true);
+  b.streak[L] = d.explore ? 0 : b.streak[L] + 1;
+  const int Pp = sh.period;
+  const int code = s_next * k + d.xi;
+  bool periodic = false;
+  for (int p = 1; p <= Pp; ++p) {
+    const int prev = b.cycle_ring[b.at(static_cast<int>((n - p) % (Pp + 1) + (n - p < 0 ? Pp + 1 : 0)), lane)];
+    std::int32_t& run = b.cycle_match[b.at(p - 1, lane)];
+    run = (prev == code) ? run + 1 : 0;
+    if (run >= P.converge_window - p) periodic = true;
+  }
+  b.cycle_ring[b.at(static_cast<int>(n % (Pp + 1)), lane)] = code;
+  if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window && periodic) b.converged_at[L] = n - b.streak[L];
+  const bool done_learning =
+      (b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits) ||
+      n >= P.max_hits;
+  if (done_learning) {
+    b.phase[L] = LanePhase::evaluating;
+    b.eval_hits[L] = 0;
+    b.eval_t0[L] = t;
+    b.eval_r0[L] = r;
+    d = decide(b, lane, s_next, false);
+  }
+  emit(n, seg_reward, d, false);
+  begin_segment(b, lane, s_next, d);
+}
+
+void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace) {
+  Learner learner(trace);
+  learner.start(batch);
+  integrator.run(batch, learner);
+}
+
+}  // namespace hybridlearn

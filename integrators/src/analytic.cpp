@@ -1,0 +1,65 @@
+#include "hybridlearn/integrators/analytic.hpp"
+
+#include <cmath>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "hybridlearn/core/error.hpp"
+
+namespace hybridlearn {
+
+void AnalyticIntegrator::run(LearnerBatch& b, HitHandler& handler) {
+  const HybridSystem& sys = b.system();
+  if (!sys.has_closed_form() || !sys.internal_rate_is_input())
+    throw Error("the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
+                "' has none (use --integrator cvode)");
+  const BatchShape& sh = b.shape();
+  const int S = b.stride(), B = b.lanes(), nI = sh.n_internal, eta = sh.eta, no = sh.n_ode();
+  AlignedVector<double> tau(static_cast<std::size_t>(S), 0.0), x1(static_cast<std::size_t>(no) * S, 0.0);
+  std::vector<int> hit_lanes;
+  std::vector<double> g(static_cast<std::size_t>(eta));
+  hit_lanes.reserve(static_cast<std::size_t>(B));
+  for (;;) {
+    hit_lanes.clear();
+    for (int l = 0; l < B; ++l) {
+      tau[static_cast<std::size_t>(l)] = 0.0;
+      if (!b.active(l)) continue;
+      lane_guards(b, l, &b.x[b.at(0, l)], static_cast<std::size_t>(S), g.data());
+      double best = std::numeric_limits<double>::infinity();
+      int which = -1;
+      for (int i = 0; i < eta; ++i) {
+        double rate = 0.0;  // d g_i / dt = d_i . u
+        for (int j = 0; j < nI; ++j) rate += b.normals[b.at(i * nI + j, l)] * b.u[b.at(j, l)];
+        if (rate <= 0.0) continue;
+        const double ti = std::max(0.0, -g[static_cast<std::size_t>(i)] / rate);
+        if (ti < best) {
+          best = ti;
+          which = i;
+        }
+      }
+      if (which < 0) {
+        b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
+                           " moves away from or along every boundary: no crossing ahead");
+        continue;
+      }
+      if (best > b.params(l).max_segment_time) {
+        b.fail_lane(l, "no boundary crossing within max_segment_time");
+        continue;
+      }
+      tau[static_cast<std::size_t>(l)] = best;
+      b.hit[static_cast<std::size_t>(l)] = which;
+      hit_lanes.push_back(l);
+    }
+    if (hit_lanes.empty()) break;
+    sys.closed_form(B, S, b.x.data(), b.u.data(), b.sys_params.data(), tau.data(), x1.data());
+    for (int l : hit_lanes) {
+      for (int j = 0; j < no; ++j) b.x[b.at(j, l)] = x1[b.at(j, l)];
+      b.t[static_cast<std::size_t>(l)] += tau[static_cast<std::size_t>(l)];
+      ++b.steps[static_cast<std::size_t>(l)];
+    }
+    handler.on_hits(b, hit_lanes);
+  }
+}
+
+}  // namespace hybridlearn

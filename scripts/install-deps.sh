@@ -1,0 +1,31 @@
+#!/usr/bin/env bash
+# The single list of what hybridlearn needs on Debian 12, installed with apt-get. Idempotent:
+# when everything is already installed it does nothing (and needs no network).
+set -euo pipefail
+PACKAGES=(
+  cmake ninja-build g++ pkg-config
+  libeigen3-dev            # Eigen3::Eigen
+  libtbb-dev               # TBB::tbb
+  libsundials-dev          # SUNDIALS::cvode (6.4; pulls in Open MPI and PETSc)
+  libgtest-dev             # GTest::gtest_main
+  libbenchmark-dev         # benchmark::benchmark
+  libbenchmark-tools       # compare.py for scripts/bench-compare
+  libcli11-dev             # CLI11::CLI11
+  libtomlplusplus-dev      # tomlplusplus::tomlplusplus
+  nlohmann-json3-dev       # nlohmann_json::nlohmann_json
+  python3-matplotlib       # plots (scripts call /usr/bin/python3)
+)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#PACKAGES[@]} packages already installed"
+  exit 0
+fi
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+echo "install-deps: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,233 @@
+#include "hybridlearn/core/learner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "hybridlearn/integrators/analytic.hpp"
+#include "test_util.hpp"
+
+namespace hybridlearn {
+namespace {
+
+LearnerBatch one_lane(const LearningProblem& p, LearnerParams params = {}) {
+  return LearnerBatch({p}, {params}, {5});
+}
+
+// Puts lane 0 on boundary `face` (0-based) at x_I = x, as if a segment under controller `a`
+// that started at state s at time t0 with reward accumulator r0 just ended at time t with r.
+void place_hit(LearnerBatch& b, int s, int a, int face, Eigen::Vector2d x, double t0, double t, double r0, double r) {
+  b.beta[0] = s;
+  b.xi[0] = a;
+  b.x[b.at(0, 0)] = x[0];
+  b.x[b.at(1, 0)] = x[1];
+  b.x[b.at(3, 0)] = r;
+  b.seg_t0[0] = t0;
+  b.seg_r0[0] = r0;
+  b.t[0] = t;
+  b.hit[0] = face;
+  for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.at(a * 2 + j, 0)];
+}
+
+double& Q(LearnerBatch& b, int s, int a) { return b.q[b.at(s * b.shape().k + a, 0)]; }
+
+void set_history(LearnerBatch& b, int s, int a, std::initializer_list<double> vals) {
+  const int W = b.shape().window, k = b.shape().k;
+  int w = 0;
+  for (double v : vals) b.q_hist[b.at((s * k + a) * W + (w++ % W), 0)] = v;
+  b.q_count[b.at(s * k + a, 0)] = static_cast<std::int32_t>(vals.size());
+}
+
+}  // namespace
+
+TEST(Learner, UpdateTenOnHandComputedNumbers) {
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  // State 1 (boundary 1, normal +x), controller 3 (index 2, -x) flew to boundary 3 (normal -x).
+  Q(b, 1, 2) = 0.1;
+  Q(b, 3, 0) = 0.8;   // the only valid controller at boundary 3 (+x)
+  Q(b, 3, 1) = 50.0;  // invalid at boundary 3: must not enter max_a Q(s', a)
+  place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  // R = (0.5 - 0.1) / (3 - 1) = 0.2; Q += 0.75 * (0.2 + 0.25 * 0.8 - 0.1) = 0.225
+  EXPECT_NEAR(Q(b, 1, 2), 0.325, 1e-15);
+  EXPECT_EQ(b.q_count[b.at(1 * 4 + 2, 0)], 1);
+  EXPECT_EQ(b.hits[0], 1);
+  EXPECT_EQ(b.beta[0], 3);
+}
+
+TEST(Learner, IntegralRewardUsesTheSegmentIntegral) {
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  p.reward = RewardKind::segment_integral;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  EXPECT_NEAR(Q(b, 1, 2), 0.75 * 0.4, 1e-15);  // R = 0.4, Q(s', .) = 0
+}
+
+TEST(Learner, VarianceWindowUnderVisitedPairsGetSigmaInf) {
+  LearnerBatch b = one_lane(testing::square_problem());
+  EXPECT_EQ(Learner::pair_variance(b, 0, 1, 2), 100.0);
+  set_history(b, 1, 2, {1.0, 2.0});
+  EXPECT_EQ(Learner::pair_variance(b, 0, 1, 2), 100.0);  // 2 < sigma_n^2 = 3 updates
+  set_history(b, 1, 2, {1.0, 2.0, 4.0});
+  // population variance of {1, 2, 4}: mean 7/3, ((4/3)^2 + (1/3)^2 + (5/3)^2) / 3 = 14/9
+  EXPECT_NEAR(Learner::pair_variance(b, 0, 1, 2), 14.0 / 9.0, 1e-14);
+  // A ring: a fourth value replaces the oldest -> {5, 2, 4}
+  set_history(b, 1, 2, {1.0, 2.0, 4.0, 5.0});
+  EXPECT_NEAR(Learner::pair_variance(b, 0, 1, 2), 14.0 / 9.0, 1e-14);
+}
+
+TEST(Learner, ExplorationDrawsProportionalToVariance) {
+  LearnerBatch b = testing::brockett_batch(1, 4, 32);
+  // At boundary 1 (normal +x) the valid controllers are those with u_x < 0.
+  const double h = b.offsets[b.at(0, 0)];
+  b.x[b.at(0, 0)] = h;
+  b.x[b.at(1, 0)] = 0.0;
+  std::vector<int> valid;
+  for (int a = 0; a < 32; ++a)
+    if (b.valid[b.at(1 * 32 + a, 0)]) valid.push_back(a);
+  ASSERT_GE(valid.size(), 8u);
+  double total = 0;
+  std::map<int, double> expect;
+  for (std::size_t j = 0; j < valid.size(); ++j) {
+    const double d = 0.01 * static_cast<double>(j + 1);  // values {0, d, 2d}: variance 2d^2/3
+    set_history(b, 1, valid[j], {0.0, d, 2 * d});
+    expect[valid[j]] = 2 * d * d / 3;
+    total += 2 * d * d / 3;
+  }
+  Learner L;
+  std::map<int, int> count;
+  const int n = 40000;
+  for (int i = 0; i < n; ++i) {
+    const Learner::Decision d = L.decide(b, 0, 1, true);
+    ASSERT_TRUE(d.explore);  // V(s) has no history yet: sigma_inf^2
+    ASSERT_TRUE(b.valid[b.at(32 + d.xi, 0)]) << "drew an invalid controller";
+    ++count[d.xi];
+  }
+  for (auto [a, w] : expect) {
+    const double pa = w / total;
+    const double sd = std::sqrt(n * pa * (1 - pa));
+    EXPECT_NEAR(count[a], n * pa, 5 * sd + 1) << "controller " << a;  // 5 sigma per cell
+  }
+}
+
+TEST(Learner, ExploitationPicksTheArgmaxOverValidControllersOnly) {
+  LearnerBatch b = testing::brockett_batch(1, 4, 32);
+  b.x[b.at(0, 0)] = b.offsets[b.at(0, 0)];
+  b.x[b.at(1, 0)] = 0.0;
+  int invalid = -1, best = -1;
+  for (int a = 0; a < 32; ++a) {
+    const bool v = b.valid[b.at(32 + a, 0)];
+    if (!v && invalid < 0) invalid = a;
+    if (v) set_history(b, 1, a, {0.5, 0.5, 0.5});
+    if (v && best < 0 && a > 3) best = a;
+  }
+  for (int w = 0; w < 3; ++w) b.v_hist[b.at(1 * 3 + w, 0)] = 2.0;
+  b.v_count[b.at(1, 0)] = 3;
+  Q(b, 1, invalid) = 100.0;
+  Q(b, 1, best) = 2.0;
+  Learner L;
+  const Learner::Decision d = L.decide(b, 0, 1, true);
+  EXPECT_FALSE(d.explore);
+  EXPECT_EQ(d.xi, best);
+  EXPECT_EQ(L.decide(b, 0, 1, false).xi, best);
+}
+
+TEST(Learner, LiteralRuleNeedsEveryPairBelowThreshold) {
+  LearnerParams p = apply_mode({}, "literal");
+  LearnerBatch b = testing::brockett_batch(1, 4, 32, p);
+  b.x[b.at(0, 0)] = b.offsets[b.at(0, 0)];
+  b.x[b.at(1, 0)] = 0.0;
+  std::vector<int> valid;
+  for (int a = 0; a < 32; ++a)
+    if (b.valid[b.at(32 + a, 0)]) valid.push_back(a);
+  for (int a : valid) set_history(b, 1, a, {0.3, 0.3, 0.3});
+  Learner L;
+  EXPECT_FALSE(L.decide(b, 0, 1, true).explore);
+  set_history(b, 1, valid[3], {0.3, 0.3, 0.5});  // one pair moving by 0.2 > sigma_th = 0.025
+  const auto d = L.decide(b, 0, 1, true);
+  EXPECT_TRUE(d.explore);
+  EXPECT_NEAR(d.sigma2, Learner::pair_variance(b, 0, 1, valid[3]), 1e-15);
+}
+
+TEST(Learner, BoundaryStepMovesAlongTheNormalAndStaysInRange) {
+  for (BoundaryStep step : {BoundaryStep::local, BoundaryStep::literal}) {
+    LearnerParams p;
+    p.step = step;
+    LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+    // Controller 1 (+x) flew from state 3 to boundary 1 at (0.5, 0.2): dx_E/dt = x1 u2 - x2 u1 = -0.2,
+    // d g_1 / dt = u_x = 1, so dR/dp = -0.2 and the boundary moves inward.
+    place_hit(b, 3, 0, 0, {0.5, 0.2}, 0.0, 1.0, 0.0, -0.2);
+    Learner L;
+    const int lane = 0;
+    L.on_hits(b, std::span<const int>(&lane, 1));
+    const double expect = step == BoundaryStep::local ? 0.5 - 0.1 * 0.02 * 0.2 : 0.5 - 0.1 * 0.2;
+    EXPECT_NEAR(b.offsets[b.at(0, 0)], expect, 1e-15) << to_string(step);
+    for (int i = 1; i < 4; ++i) EXPECT_EQ(b.offsets[b.at(i, 0)], 0.5);  // only the boundary hit moves
+  }
+  // Clamped at offset_max: at (0.999, -0.9) under +x the rate is +0.9, pushing outward past 1.
+  LearnerParams p;
+  p.step = BoundaryStep::literal;
+  p.c = 1.0;
+  LearnerBatch b = one_lane(testing::square_problem(0.999), p);
+  place_hit(b, 3, 0, 0, {0.999, -0.9}, 0.0, 1.0, 0.0, 0.9);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  EXPECT_EQ(b.offsets[b.at(0, 0)], 1.0);
+}
+
+// A crafted Zeno trap: near the top-right corner, the greedy table sends the state up-left from
+// the right face and down-right from the top face, so segments shrink geometrically towards the
+// corner. The corner rule must break it: the run finishes, time keeps advancing.
+LearningProblem trap_problem() {
+  LearningProblem p = testing::square_problem(1.0);
+  p.controllers.inputs.resize(4, 2);
+  p.controllers.inputs << -0.2, 0.98, 0.98, -0.2, -0.6, -0.8, 0.8, 0.6;
+  p.boundaries.offsets.setConstant(1.0);
+  return p;
+}
+
+double run_trap(double corner_eps, LaneResult* out) {
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  p.max_hits = 1;  // straight to the greedy evaluation
+  p.eval_burn_in_hits = 0;
+  p.eval_hits = 400;
+  p.corner_eps = corner_eps;
+  LearnerBatch b = LearnerBatch({trap_problem()}, {p}, {1});
+  // Greedy table: right face (1) -> controller 1 (up-left), top face (2) -> controller 2 (down-right).
+  Q(b, 1, 0) = 1.0;
+  Q(b, 2, 1) = 1.0;
+  Q(b, 3, 3) = 1.0;
+  Q(b, 4, 3) = 1.0;
+  Q(b, 0, 3) = 1.0;
+  b.x[b.at(0, 0)] = 0.9;  // start close to the corner
+  b.x[b.at(1, 0)] = 0.8;
+  AnalyticIntegrator integ;
+  train(b, integ);
+  *out = b.results[0];
+  return b.t[0];
+}
+
+TEST(Learner, CornerRuleBreaksZenoTraps) {
+  LaneResult r;
+  const double t_end = run_trap(1e-4, &r);
+  EXPECT_FALSE(r.failed) << r.failure;
+  EXPECT_GT(r.sim_time, 10.0);  // 400 hits, none vanishing: the state left the corner
+  EXPECT_GT(t_end, 10.0);
+  // Without the rule the same table stalls: time converges and a segment degenerates.
+  LaneResult bad;
+  run_trap(0.0, &bad);
+  EXPECT_TRUE(bad.failed || bad.sim_time < 2.0) << bad.sim_time;
+}
+
+}  // namespace hybridlearn

@@ -1,0 +1,45 @@
+#pragma once
+// Shared test fixtures: reference problems with known answers.
+#include <memory>
+#include <vector>
+
+#include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/systems/brockett.hpp"
+
+namespace hybridlearn::testing {
+
+inline std::shared_ptr<const BrockettSystem> brockett() {
+  static auto sys = std::make_shared<const BrockettSystem>();
+  return sys;
+}
+
+inline LearnerBatch brockett_batch(int lanes, int eta, int k, LearnerParams p = {}, std::uint64_t base_seed = 11) {
+  BrockettSetup setup;
+  setup.boundaries = eta;
+  setup.controllers = k;
+  std::vector<LearningProblem> probs;
+  std::vector<LearnerParams> params;
+  std::vector<std::uint64_t> seeds;
+  for (int i = 0; i < lanes; ++i) {
+    seeds.push_back(derive_seed(base_seed, static_cast<std::uint64_t>(i)));
+    probs.push_back(make_brockett_problem(setup, seeds.back(), brockett()));
+    params.push_back(p);
+  }
+  return LearnerBatch(probs, params, seeds);
+}
+
+// The square [-1, 1]^2 with 4 axis-aligned boundaries at offset h and 4 controllers
+// (+x, +y, -x, -y): every entry known by hand.
+inline LearningProblem square_problem(double h = 0.5) {
+  LearningProblem p;
+  p.system = brockett();
+  p.boundaries = BoundarySet::regular_polygon(4, Eigen::Vector2d::Zero(), 0.05, 1.0);
+  p.boundaries.offsets.setConstant(h);
+  p.controllers.inputs.resize(4, 2);
+  p.controllers.inputs << 1, 0, 0, 1, -1, 0, 0, -1;
+  p.initial_state = Eigen::Vector3d::Zero();
+  return p;
+}
+
+}  // namespace hybridlearn::testing
