@@ -3,12 +3,16 @@ project(hybridlearn VERSION 0.1.0 DESCRIPTION "Low-dimensional learning for comp
 
 option(HYBRIDLEARN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HYBRIDLEARN_BUILD_BENCH "Build the Google Benchmark suite" ON)
-option(HYBRIDLEARN_NATIVE "Compile for this machine's instruction set (-march=native)" OFF)
+option(HYBRIDLEARN_NATIVE "Compile everything for this machine's instruction set (-march=native)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(HYBRIDLEARN_NATIVE)
+  # Every target, not just the library: Eigen's alignment must agree across translation units.
+  add_compile_options(-march=native)
+endif()
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
@@ -17,6 +21,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(TBB REQUIRED)
 
 add_library(hybridlearn_warnings INTERFACE)
 target_compile_options(hybridlearn_warnings INTERFACE -Wall -Wextra -Wpedantic)
@@ -31,10 +36,15 @@ add_library(hybridlearn
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
+  core/src/serpent.cpp
+  core/src/trainer.cpp
   kernels/src/brockett.cpp
+  kernels/src/serpent.cpp
+  kernels/src/sincos.cpp
   integrators/src/analytic.cpp
   integrators/src/cvode_integrator.cpp
   integrators/src/cvode_session.cpp
+  integrators/src/dopri.cpp
 )
 add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
 target_include_directories(hybridlearn PUBLIC
@@ -45,14 +55,15 @@ target_include_directories(hybridlearn PUBLIC
 target_link_libraries(hybridlearn
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
-          hybridlearn_warnings)
-# -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without pulling in an OpenMP runtime.
-target_compile_options(hybridlearn PRIVATE -fopenmp-simd)
-if(HYBRIDLEARN_NATIVE)
-  target_compile_options(hybridlearn PRIVATE -march=native)
-endif()
+          TBB::tbb hybridlearn_warnings)
+# -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
+# -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
+#   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
+#   fuse explicitly (kernels::fmadd) where they want to.
+# -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
+target_compile_options(hybridlearn PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
 
-add_executable(hybridlearn_cli cli/main.cpp cli/trace_csv.cpp)
+add_executable(hybridlearn_cli cli/main.cpp cli/simulate.cpp cli/trace_csv.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
 

@@ -75,4 +75,4 @@ BENCHMARK(BM_BrockettFlowKernel)->Arg(64)->Arg(1024)->Arg(4096);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+

@@ -1,5 +1,6 @@
 // hybridlearn: the command-line front end. Each subcommand parses its flags (CLI11), builds the
-// learners' problems, runs them on a batch, and prints a summary.
+// learners' problems, runs them, and prints a summary. Errors in the input exit with status 2 and
+// a message naming the flag or value at fault.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -9,13 +10,14 @@
 
 #include <CLI/CLI.hpp>
 
-#include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/learner.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/core/trainer.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
+#include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/systems/serpent.hpp"
+#include "simulate.hpp"
 #include "trace_csv.hpp"
 
 namespace hl = hybridlearn;
@@ -25,14 +27,19 @@ namespace {
 struct TrainOptions {
   std::string system = "brockett";
   int boundaries = 4;
-  int controllers = 32;
+  int controllers = 0;  // 0: the system's default (32 for Brockett, 21 N for the serpent)
+  int links = 15;
+  std::string drag = "componentwise";
   std::uint64_t seed = 1;
   int trials = 1;
   std::string mode = "value";
-  std::string integrator = "analytic";
+  std::string integrator;  // "": analytic for Brockett, dopri for the serpent
   std::string trace;
   std::string exploration, boundary_step, reward;
-  double rtol = 1e-8, atol = 1e-10;
+  double rtol = 0, atol = 0;  // 0: the integrator's default
+  int threads = 0;
+  int batch = 64;
+  long max_hits = 0;  // 0: the system's default
   hl::LearnerParams params;
 };
 
@@ -49,63 +56,96 @@ double std_of(const std::vector<double>& v) {
   return std::sqrt(s / static_cast<double>(v.size() - 1));
 }
 
-int run_train(const TrainOptions& o) {
-  if (o.system != "brockett")
-    throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett)");
+hl::IntegratorFactory make_factory(const std::string& name, double rtol, double atol) {
+  if (rtol < 0 || !std::isfinite(rtol)) throw hl::ValidationError("--rtol", "must be finite and > 0");
+  if (atol < 0 || !std::isfinite(atol)) throw hl::ValidationError("--atol", "must be finite and > 0");
+  if (name == "analytic") return [] { return std::make_unique<hl::AnalyticIntegrator>(); };
+  if (name == "cvode") {
+    hl::CvodeOptions co;
+    if (rtol > 0) co.rtol = rtol;
+    if (atol > 0) co.atol = atol;
+    return [co] { return std::make_unique<hl::CvodeIntegrator>(co); };
+  }
+  if (name == "dopri") {
+    hl::DopriOptions d;
+    if (rtol > 0) d.rtol = rtol;
+    if (atol > 0) d.atol = atol;
+    return [d] { return std::make_unique<hl::BatchedDopriIntegrator>(d); };
+  }
+  throw hl::ValidationError("--integrator", "unknown integrator '" + name + "' (expected analytic, cvode or dopri)");
+}
+
+int run_train(TrainOptions o) {
   if (o.trials < 1) throw hl::ValidationError("--trials", "must be at least 1");
+  const bool serpent = o.system == "serpent";
+  if (!serpent && o.system != "brockett")
+    throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett, serpent)");
   hl::LearnerParams p = hl::apply_mode(o.params, o.mode);
+  if (serpent) {
+    // Serpent defaults: progress per segment as the reward, a budget fit for 9450 pairs.
+    p.reward = hl::RewardKind::segment_integral;
+    p.max_hits = 400000;
+  }
+  if (o.max_hits > 0) p.max_hits = o.max_hits;
   if (!o.exploration.empty()) p.exploration = hl::parse_exploration(o.exploration);
   if (!o.boundary_step.empty()) p.step = hl::parse_boundary_step(o.boundary_step);
   if (!o.reward.empty()) p.reward = hl::parse_reward(o.reward);
   hl::validate_params(p);
+  if (o.integrator.empty()) o.integrator = serpent ? "dopri" : "analytic";
 
-  auto sys = std::make_shared<const hl::BrockettSystem>();
-  hl::BrockettSetup setup;
-  setup.boundaries = o.boundaries;
-  setup.controllers = o.controllers;
-  std::vector<hl::LearningProblem> problems;
-  std::vector<hl::LearnerParams> params;
-  std::vector<std::uint64_t> seeds;
-  for (int i = 0; i < o.trials; ++i) {
-    // One trial: the seed itself; more: seeds derived from (seed, trial index).
-    const std::uint64_t s = o.trials == 1 ? o.seed : hl::derive_seed(o.seed, static_cast<std::uint64_t>(i));
-    problems.push_back(hl::make_brockett_problem(setup, s, sys));
-    params.push_back(p);
-    seeds.push_back(s);
-  }
-  hl::LearnerBatch batch(problems, params, seeds);
-
-  std::unique_ptr<hl::SegmentIntegrator> integ;
-  if (o.integrator == "analytic") {
-    integ = std::make_unique<hl::AnalyticIntegrator>();
-  } else if (o.integrator == "cvode") {
-    hl::CvodeOptions co;
-    co.rtol = o.rtol;
-    co.atol = o.atol;
-    if (!(co.rtol > 0 && std::isfinite(co.rtol))) throw hl::ValidationError("--rtol", "must be finite and > 0");
-    if (!(co.atol > 0 && std::isfinite(co.atol))) throw hl::ValidationError("--atol", "must be finite and > 0");
-    integ = std::make_unique<hl::CvodeIntegrator>(co);
+  std::function<hl::LearningProblem(std::uint64_t)> make;
+  std::vector<hl::ReferenceRate> refs;
+  std::string shape;
+  if (serpent) {
+    auto sys = std::make_shared<const hl::SerpentSystem>(o.links, hl::parse_serpent_drag(o.drag));
+    hl::SerpentSetup setup;
+    setup.links = o.links;
+    setup.controllers = o.controllers ? o.controllers : 21 * o.links;
+    make = [setup, sys](std::uint64_t s) { return hl::make_serpent_problem(setup, s, sys); };
+    shape = "links=" + std::to_string(o.links) + " eta=" + std::to_string(2 * o.links) +
+            " k=" + std::to_string(setup.controllers) + " drag=" + o.drag;
   } else {
-    throw hl::ValidationError("--integrator", "unknown integrator '" + o.integrator + "' (expected analytic or cvode)");
+    auto sys = std::make_shared<const hl::BrockettSystem>();
+    hl::BrockettSetup setup;
+    setup.boundaries = o.boundaries;
+    setup.controllers = o.controllers ? o.controllers : 32;
+    make = [setup, sys](std::uint64_t s) { return hl::make_brockett_problem(setup, s, sys); };
+    refs = sys->references();
+    shape = "eta=" + std::to_string(o.boundaries) + " k=" + std::to_string(setup.controllers);
   }
+  // One trial: the seed itself; more: seeds derived from (seed, trial index).
+  auto seed_of = [&o](int i) {
+    return o.trials == 1 ? o.seed : hl::derive_seed(o.seed, static_cast<std::uint64_t>(i));
+  };
+  make(seed_of(0));  // fail fast, on this thread, on a bad set-up
+  hl::LearnerSource src;
+  src.count = o.trials;
+  src.problem = [&](int i) { return make(seed_of(i)); };
+  src.params = [p](int) { return p; };
+  src.seed = seed_of;
+  hl::ParallelOptions po;
+  po.threads = o.threads;
+  po.chunk_lanes = o.batch;
+  const hl::IntegratorFactory factory = make_factory(o.integrator, o.rtol, o.atol);
   std::unique_ptr<hl::cli::CsvTrace> trace;
   if (!o.trace.empty()) trace = std::make_unique<hl::cli::CsvTrace>(o.trace, 0);
 
   const auto t0 = std::chrono::steady_clock::now();
-  hl::train(batch, *integ, trace.get());
+  const std::vector<hl::LaneResult> results = hl::train_parallel(src, factory, po, trace.get());
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (trace) trace->close();
 
-  const auto refs = sys->references();
-  std::printf("hybridlearn train: system=brockett eta=%d k=%d mode=%s (exploration=%s, boundary-step=%s, reward=%s) "
+  std::printf("hybridlearn train: system=%s %s mode=%s (exploration=%s, boundary-step=%s, reward=%s) "
               "integrator=%s seed=%llu trials=%d\n",
-              o.boundaries, o.controllers, o.mode.c_str(), std::string(hl::to_string(p.exploration)).c_str(),
+              o.system.c_str(), shape.c_str(), o.mode.c_str(), std::string(hl::to_string(p.exploration)).c_str(),
               std::string(hl::to_string(p.step)).c_str(), std::string(hl::to_string(p.reward)).c_str(),
               o.integrator.c_str(), static_cast<unsigned long long>(o.seed), o.trials);
-  std::vector<double> iters, pct, pct_bound;
+  std::vector<double> iters, rates, pct, pct_bound;
   int failed = 0, not_conv = 0;
-  for (int i = 0; i < batch.lanes(); ++i) {
-    const hl::LaneResult& r = batch.results[static_cast<std::size_t>(i)];
+  long hits = 0;
+  for (int i = 0; i < o.trials; ++i) {
+    const hl::LaneResult& r = results[static_cast<std::size_t>(i)];
+    hits += r.learning_hits;
     if (r.failed) {
       ++failed;
       std::printf("trial %d (seed %llu): FAILED: %s\n", i + 1, static_cast<unsigned long long>(r.seed), r.failure.c_str());
@@ -113,23 +153,31 @@ int run_train(const TrainOptions& o) {
     }
     if (r.converged) iters.push_back(static_cast<double>(r.iterations));
     else ++not_conv;
-    pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
-    pct_bound.push_back(100.0 * r.greedy_rate / refs[1].rate);
-    if (o.trials == 1 || o.trials <= 20) {
-      std::printf("trial %d (seed %llu): %s", i + 1, static_cast<unsigned long long>(r.seed),
-                  r.converged ? ("converged after " + std::to_string(r.iterations) + " iterations").c_str()
-                              : ("not converged within " + std::to_string(p.max_hits) + " hits").c_str());
-      std::printf("; greedy rate %.4f = %.1f %% of the %s, %.1f %% of the %s %.4f\n", r.greedy_rate, pct.back(),
-                  refs[0].name.c_str(), pct_bound.back(), refs[1].name.c_str(), refs[1].rate);
+    rates.push_back(r.greedy_rate);
+    std::string line = r.converged ? "converged after " + std::to_string(r.iterations) + " iterations"
+                                   : "not converged within " + std::to_string(p.max_hits) + " hits";
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
+    line += buf;
+    if (refs.size() >= 2) {
+      pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
+      pct_bound.push_back(100.0 * r.greedy_rate / refs[1].rate);
+      std::snprintf(buf, sizeof buf, " = %.1f %% of the %s, %.1f %% of the %s %.4f", pct.back(), refs[0].name.c_str(),
+                    pct_bound.back(), refs[1].name.c_str(), refs[1].rate);
+      line += buf;
     }
+    if (o.trials <= 20) std::printf("trial %d (seed %llu): %s\n", i + 1, static_cast<unsigned long long>(r.seed), line.c_str());
   }
   if (o.trials > 1) {
     std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %d failed; "
-                "%% of sinusoid %.1f +- %.1f; %% of bound %.1f +- %.1f\n",
-                o.trials, iters.size(), mean_of(iters), not_conv, failed, mean_of(pct), std_of(pct),
-                mean_of(pct_bound), std_of(pct_bound));
+                "greedy rate %.4f +- %.4f",
+                o.trials, iters.size(), mean_of(iters), not_conv, failed, mean_of(rates), std_of(rates));
+    if (!pct.empty())
+      std::printf("; %% of sinusoid %.1f +- %.1f; %% of bound %.1f +- %.1f", mean_of(pct), std_of(pct),
+                  mean_of(pct_bound), std_of(pct_bound));
+    std::printf("\n");
   }
-  std::printf("wall time %.3f s\n", wall);
+  std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s)\n", wall, hits, hits / wall);
   return failed ? 1 : 0;
 }
 
@@ -140,20 +188,27 @@ int main(int argc, char** argv) {
                "(O'Flaherty & Egerstedt, \"Low-Dimensional Learning for Complex Robots\")"};
   app.require_subcommand(1);
   TrainOptions o;
-  auto* train = app.add_subcommand("train", "Learn one system with Algorithm 1 and report the greedy policy's rate");
-  train->add_option("--system", o.system, "System to learn")->check(CLI::IsMember({"brockett"}))->capture_default_str();
-  train->add_option("--boundaries", o.boundaries, "Number of decision boundaries eta")->capture_default_str();
-  train->add_option("--controllers", o.controllers, "Number of primitive controllers k")->capture_default_str();
+  auto* train = app.add_subcommand("train", "Learn a system with Algorithm 1 and report the greedy policy's rate");
+  train->add_option("--system", o.system, "System to learn: brockett or serpent")
+      ->check(CLI::IsMember({"brockett", "serpent"}))->capture_default_str();
+  train->add_option("--boundaries", o.boundaries, "Brockett: number of decision boundaries eta")->capture_default_str();
+  train->add_option("--controllers", o.controllers, "Number of primitive controllers k (default 32 for Brockett, 21 N for the serpent)");
+  train->add_option("--links", o.links, "Serpent: number of links N (eta = 2N)")->capture_default_str();
+  train->add_option("--drag", o.drag, "Serpent drag reading: componentwise, isotropic, prose or literal (docs/systems.md)")
+      ->capture_default_str();
   train->add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")->capture_default_str();
-  train->add_option("--trials", o.trials, "Learners to run; trial i > 1 uses a seed derived from (seed, i)")->capture_default_str();
+  train->add_option("--trials", o.trials, "Learners to run; with more than one, learner i uses a seed derived from (seed, i)")->capture_default_str();
+  train->add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
+  train->add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str();
   train->add_option("--mode", o.mode, "Reading of the paper: value (default) or literal (see docs/algorithm.md)")
       ->check(CLI::IsMember({"value", "literal"}))->capture_default_str();
-  train->add_option("--integrator", o.integrator, "analytic (exact segments) or cvode (SUNDIALS, root finding)")
-      ->check(CLI::IsMember({"analytic", "cvode"}))->capture_default_str();
+  train->add_option("--integrator", o.integrator,
+                    "analytic (exact segments, Brockett), dopri (batched Dormand-Prince), cvode (SUNDIALS); "
+                    "default analytic for Brockett, dopri for the serpent");
   train->add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   train->add_option("--exploration", o.exploration, "Override the mode's exploration rule: value or per-pair");
   train->add_option("--boundary-step", o.boundary_step, "Override the mode's boundary step: local, literal or frozen");
-  train->add_option("--reward", o.reward, "Segment reward: mean (default) or integral");
+  train->add_option("--reward", o.reward, "Segment reward: mean (Brockett default) or integral (serpent default)");
   train->add_option("--alpha", o.params.alpha, "Learning rate alpha of (10)")->capture_default_str();
   train->add_option("--gamma", o.params.gamma, "Discount gamma of (10)")->capture_default_str();
   train->add_option("--c", o.params.c, "Boundary step size c")->capture_default_str();
@@ -161,12 +216,17 @@ int main(int argc, char** argv) {
   train->add_option("--sigma-n2", o.params.sigma_n2, "Variance window sigma_n^2 (updates)")->capture_default_str();
   train->add_option("--sigma-th2", o.params.sigma_th2, "Exploitation threshold sigma_th^2")->capture_default_str();
   train->add_option("--sigma-inf2", o.params.sigma_inf2, "Variance of under-visited pairs sigma_inf^2")->capture_default_str();
-  train->add_option("--max-hits", o.params.max_hits, "Learning hits before giving up")->capture_default_str();
+  train->add_option("--max-hits", o.max_hits, "Learning hits before giving up (default 40000 Brockett, 400000 serpent)");
   train->add_option("--post-hits", o.params.post_convergence_hits, "Learning hits after convergence")->capture_default_str();
   train->add_option("--converge-window", o.params.converge_window, "Exploiting hits that make a limit cycle")->capture_default_str();
   train->add_option("--eval-hits", o.params.eval_hits, "Hits the greedy rate is measured over")->capture_default_str();
-  train->add_option("--rtol", o.rtol, "CVODE relative tolerance")->capture_default_str();
-  train->add_option("--atol", o.atol, "CVODE absolute tolerance")->capture_default_str();
+  train->add_option("--corner-eps", o.params.corner_eps, "Corner rule distance, as a fraction of the box width")->capture_default_str();
+  train->add_option("--rtol", o.rtol, "Integrator relative tolerance (default 1e-8 cvode, 1e-6 dopri)");
+  train->add_option("--atol", o.atol, "Integrator absolute tolerance (default 1e-10 cvode, 1e-9 dopri)");
+
+  hl::cli::SimulateOptions so;
+  auto* sim = app.add_subcommand("simulate", "Replay a controller sequence on a system and print the state at each boundary hit");
+  hl::cli::add_simulate_options(*sim, so);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -174,6 +234,7 @@ int main(int argc, char** argv) {
   }
   try {
     if (*train) return run_train(o);
+    if (*sim) return hl::cli::run_simulate(so);
   } catch (const hl::Error& e) {
     std::fprintf(stderr, "hybridlearn: error: %s\n", e.what());
     return 2;

@@ -11,6 +11,11 @@ add_executable(hybridlearn_tests
   kernels/brockett_kernel_test.cpp
   integrators/cvode_session_test.cpp
   integrators/integrator_agreement_test.cpp
+  integrators/dopri_test.cpp
+  core/trainer_test.cpp
+  core/serpent_test.cpp
+  kernels/serpent_kernel_test.cpp
+  kernels/sincos_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings

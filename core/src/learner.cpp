@@ -109,25 +109,35 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
     b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr,
                     gather_dx_.data());
   }
+  // Tier 1: inward at every face within corner_eps. Tier 2 (a counted fallback): inward at every
+  // face the state actually touches (guard within rounding of 0), so the segment cannot have zero
+  // length. Tier 3: the controller that points most inward at the worst touched face.
+  const double touch = 1e-9 * eps + 1e-12;
+  std::vector<int>& tier2 = near_faces_scratch_;
+  tier2.clear();
   int best = -1;
   double best_margin = -std::numeric_limits<double>::infinity();
   for (int c = 0; c < nc; ++c) {
-    double margin = std::numeric_limits<double>::infinity();  // min over near faces of -d.f
+    double margin = std::numeric_limits<double>::infinity();        // min over near faces of -d.f
+    double touch_margin = std::numeric_limits<double>::infinity();  // min over touched faces
     for (int i : near_faces_) {
       double dg = 0.0;
       for (int j = 0; j < nI; ++j)
         dg += b.normals[b.at(i * nI + j, lane)] * gather_dx_[static_cast<std::size_t>(j) * nc + c];
       margin = std::min(margin, -dg);
+      if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -touch) touch_margin = std::min(touch_margin, -dg);
     }
     if (margin > 0.0) allowed_.push_back(cand[c]);
-    if (margin > best_margin) {
-      best_margin = margin;
+    if (touch_margin > 0.0) tier2.push_back(cand[c]);
+    if (touch_margin > best_margin) {
+      best_margin = touch_margin;
       best = cand[c];
     }
   }
-  if (allowed_.empty() && best >= 0) {
-    allowed_.push_back(best);
+  if (allowed_.empty()) {
     ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+    if (!tier2.empty()) allowed_ = tier2;
+    else if (best >= 0) allowed_.push_back(best);
   }
 }
 

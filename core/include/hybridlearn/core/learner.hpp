@@ -59,7 +59,7 @@ class Learner final : public HitHandler {
   void allowed_controllers(LearnerBatch& b, int lane, int s);
   TraceSink* trace_;
   // scratch, reused across calls
-  std::vector<int> allowed_, near_faces_;
+  std::vector<int> allowed_, near_faces_, near_faces_scratch_;
   std::vector<double> weights_, gather_x_, gather_u_, gather_p_, gather_dx_, xrow_;
 };
 

@@ -1,0 +1,114 @@
+#include "hybridlearn/systems/serpent.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/rng.hpp"
+
+namespace hybridlearn {
+namespace {
+
+int checked_links(int links) {
+  if (links < 1) throw ValidationError("--links", "the serpent needs at least 1 link, got " + std::to_string(links));
+  return links;
+}
+
+Eigen::VectorXd bound(int links, double value) { return Eigen::VectorXd::Constant(checked_links(links), value); }
+
+// Per-link parameter vector: empty means all 1; otherwise N finite entries, > 0 (or >= 0).
+Eigen::VectorXd link_values(const Eigen::VectorXd& v, int links, const char* field, bool zero_ok) {
+  if (v.size() == 0) return Eigen::VectorXd::Ones(links);
+  if (v.size() != links)
+    throw ValidationError(field, "has " + std::to_string(v.size()) + " entries, but the serpent has " +
+                                     std::to_string(links) + " links");
+  for (int i = 0; i < links; ++i) {
+    const std::string who = "link " + std::to_string(i + 1);
+    if (!std::isfinite(v[i])) throw ValidationError(field, who + " is not finite");
+    if (zero_ok ? !(v[i] >= 0.0) : !(v[i] > 0.0))
+      throw ValidationError(field, who + " is " + std::to_string(v[i]) + ", must be " + (zero_ok ? ">= 0" : "> 0"));
+  }
+  return v;
+}
+
+}  // namespace
+
+// Every argument checks `links`: their evaluation order is unspecified, and Eigen must never see
+// a negative size.
+SerpentSystem::SerpentSystem(int links, kernels::SerpentDrag drag)
+    : HybridSystem(checked_links(links), 4, checked_links(links), bound(links, -std::numbers::pi),
+                   bound(links, std::numbers::pi)),
+      drag_(drag) {}
+
+void SerpentSystem::flow(int lanes, int stride, const double* x, const double* u, const double* params,
+                         double* dx) const {
+  kernels::serpent_flow(links(), drag_, lanes, stride, x, u, params, dx);
+}
+
+kernels::SerpentDrag parse_serpent_drag(std::string_view name) {
+  using kernels::SerpentDrag;
+  for (SerpentDrag d : {SerpentDrag::componentwise, SerpentDrag::isotropic, SerpentDrag::prose, SerpentDrag::literal})
+    if (name == to_string(d)) return d;
+  throw ValidationError("--drag", "unknown drag reading '" + std::string(name) +
+                                      "' (expected componentwise, isotropic, prose or literal)");
+}
+
+std::string_view to_string(kernels::SerpentDrag drag) {
+  switch (drag) {
+    case kernels::SerpentDrag::componentwise: return "componentwise";
+    case kernels::SerpentDrag::isotropic: return "isotropic";
+    case kernels::SerpentDrag::prose: return "prose";
+    case kernels::SerpentDrag::literal: return "literal";
+  }
+  return "unknown";
+}
+
+LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t seed,
+                                     std::shared_ptr<const SerpentSystem> system) {
+  if (!system) throw ValidationError("system", "no serpent system given");
+  const int N = setup.links;
+  checked_links(N);
+  if (N != system->links())
+    throw ValidationError("--links", "the set-up has " + std::to_string(N) + " links, but the system has " +
+                                         std::to_string(system->links()));
+  if (setup.controllers < 2 * N)
+    throw ValidationError("--controllers", "k must be at least 2 N = " + std::to_string(2 * N) +
+                                               " (a positive and a negative controller for every joint), got " +
+                                               std::to_string(setup.controllers));
+  if (!(std::isfinite(setup.offset_min_fraction) && setup.offset_min_fraction > 0.0 &&
+        setup.offset_min_fraction <= 1.0))
+    throw ValidationError("offset_min_fraction", "must be in (0, 1], got " + std::to_string(setup.offset_min_fraction));
+  const Eigen::VectorXd l = link_values(setup.length, N, "length", false);
+  const Eigen::VectorXd m = link_values(setup.mass, N, "mass", false);
+  const Eigen::VectorXd c = link_values(setup.drag_coeff, N, "drag_coeff", true);
+
+  Rng rng(seed, RngStream::instance);
+  LearningProblem p;
+  p.system = system;
+  const int k = setup.controllers;
+  p.controllers.inputs.resize(k, N);
+  for (int a = 0; a < k; ++a)
+    for (int j = 0; j < N; ++j) p.controllers.inputs(a, j) = rng.uniform(-1.0, 1.0);
+  // The paper's constraint "a positive and a negative controller for each element", by
+  // construction: controller 2j gets component j made positive (valid at the -e_j boundary,
+  // d.u = -u_j < 0), controller 2j+1 negative (valid at +e_j). Only the sign is forced, so the
+  // magnitude stays uniform; an exact 0 (d.u = 0 is not inward) becomes the far end, +-1.
+  for (int j = 0; j < N; ++j) {
+    double& pos = p.controllers.inputs(2 * j, j);
+    double& neg = p.controllers.inputs(2 * j + 1, j);
+    pos = pos == 0.0 ? 1.0 : std::abs(pos);
+    neg = neg == 0.0 ? -1.0 : -std::abs(neg);
+  }
+  p.boundaries = BoundarySet::axis_aligned(system->lower(), system->upper(), setup.offset_min_fraction);
+  if (setup.random_offsets)
+    for (int i = 0; i < p.boundaries.size(); ++i)
+      p.boundaries.offsets[i] = std::max(p.boundaries.offset_min[i], rng.uniform(0.0, std::numbers::pi));
+  p.initial_state = Eigen::VectorXd::Zero(system->n_state());
+  p.params.resize(3 * N);
+  p.params << l, m, c;
+  return p;
+}
+
+}  // namespace hybridlearn

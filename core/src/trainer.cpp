@@ -1,0 +1,77 @@
+#include "hybridlearn/core/trainer.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "hybridlearn/core/error.hpp"
+
+namespace hybridlearn {
+
+std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
+                                       const ParallelOptions& opt, TraceSink* trace) {
+  if (src.count < 0) throw ValidationError("learners", "count must be >= 0");
+  if (opt.chunk_lanes < 1) throw ValidationError("--batch", "lanes per batch must be >= 1");
+  if (opt.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
+  std::vector<LaneResult> results(static_cast<std::size_t>(src.count));
+  const int C = opt.chunk_lanes;
+  const int chunks = (src.count + C - 1) / C;
+  tbb::enumerable_thread_specific<std::unique_ptr<SegmentIntegrator>> integrators(
+      [&] { return make_integrator(); });
+  std::mutex progress_mutex;
+  int done = 0;
+  long hits = 0;
+  auto run_chunk = [&](int c) {
+    const int lo = c * C, hi = std::min(src.count, lo + C);
+    std::vector<LearningProblem> probs;
+    std::vector<LearnerParams> params;
+    std::vector<std::uint64_t> seeds;
+    probs.reserve(static_cast<std::size_t>(hi - lo));
+    for (int i = lo; i < hi; ++i) {
+      probs.push_back(src.problem(i));
+      params.push_back(src.params(i));
+      seeds.push_back(src.seed(i));
+    }
+    LearnerBatch batch = [&] {
+      try {
+        return LearnerBatch(probs, params, seeds);
+      } catch (const ValidationError& e) {
+        // Name the learner by its index in the whole run, not in the chunk.
+        std::string culprit = e.culprit();
+        if (culprit.rfind("learner ", 0) == 0) {
+          const auto colon = culprit.find(':');
+          const int local = std::stoi(culprit.substr(8, colon - 8));
+          culprit = "learner " + std::to_string(lo + local) + culprit.substr(colon);
+        }
+        throw ValidationError(culprit, e.reason());
+      }
+    }();
+    auto& integ = integrators.local();
+    train(batch, *integ, c == 0 ? trace : nullptr);
+    long h = 0;
+    for (int i = lo; i < hi; ++i) {
+      results[static_cast<std::size_t>(i)] = std::move(batch.results[static_cast<std::size_t>(i - lo)]);
+      h += results[static_cast<std::size_t>(i)].learning_hits;
+    }
+    if (opt.progress) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      done += hi - lo;
+      hits += h;
+      opt.progress(done, src.count, hits);
+    }
+  };
+  tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, chunks, 1), [&](const tbb::blocked_range<int>& r) {
+      for (int c = r.begin(); c != r.end(); ++c) run_chunk(c);
+    });
+  });
+  return results;
+}
+
+}  // namespace hybridlearn

@@ -1,0 +1,103 @@
+#include "hybridlearn/core/trainer.hpp"
+
+#include <gtest/gtest.h>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/integrators/analytic.hpp"
+#include "hybridlearn/integrators/dopri.hpp"
+#include "hybridlearn/systems/serpent.hpp"
+#include "test_util.hpp"
+
+namespace hybridlearn {
+namespace {
+
+LearnerSource brockett_source(int n, LearnerParams p = {}) {
+  BrockettSetup setup;
+  LearnerSource s;
+  s.count = n;
+  s.seed = [](int i) { return derive_seed(3, static_cast<std::uint64_t>(i)); };
+  s.problem = [setup, seed = s.seed](int i) { return make_brockett_problem(setup, seed(i), testing::brockett()); };
+  s.params = [p](int) { return p; };
+  return s;
+}
+
+LearnerSource serpent_source(int n, int links) {
+  auto sys = std::make_shared<const SerpentSystem>(links);
+  SerpentSetup setup;
+  setup.links = links;
+  setup.controllers = 21 * links;
+  LearnerParams p;
+  p.reward = RewardKind::segment_integral;
+  p.max_hits = 3000;
+  p.post_convergence_hits = 500;
+  p.eval_hits = 300;
+  LearnerSource s;
+  s.count = n;
+  s.seed = [](int i) { return derive_seed(5, static_cast<std::uint64_t>(i)); };
+  s.problem = [setup, sys, seed = s.seed](int i) { return make_serpent_problem(setup, seed(i), sys); };
+  s.params = [p](int) { return p; };
+  return s;
+}
+
+void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].seed, b[i].seed);
+    EXPECT_EQ(a[i].failed, b[i].failed);
+    EXPECT_EQ(a[i].iterations, b[i].iterations) << i;
+    EXPECT_EQ(a[i].learning_hits, b[i].learning_hits) << i;
+    EXPECT_EQ(a[i].greedy_rate, b[i].greedy_rate) << i;  // bit-identical
+    EXPECT_EQ(a[i].sim_time, b[i].sim_time) << i;
+    EXPECT_EQ(a[i].rhs_evals, b[i].rhs_evals) << i;
+  }
+}
+
+}  // namespace
+
+TEST(TrainParallel, SameResultsForAnyThreadCountAndChunking) {
+  const LearnerSource src = brockett_source(37);
+  const IntegratorFactory f = [] { return std::make_unique<AnalyticIntegrator>(); };
+  ParallelOptions one{1, 64, {}}, two{2, 7, {}}, tiny{2, 1, {}};
+  const auto r1 = train_parallel(src, f, one), r2 = train_parallel(src, f, two), r3 = train_parallel(src, f, tiny);
+  expect_same(r1, r2);
+  expect_same(r1, r3);
+  for (const auto& r : r1) EXPECT_TRUE(r.converged);
+}
+
+TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
+  const LearnerSource src = serpent_source(9, 3);
+  const IntegratorFactory f = [] { return std::make_unique<BatchedDopriIntegrator>(); };
+  const auto r1 = train_parallel(src, f, ParallelOptions{1, 9, {}});
+  const auto r2 = train_parallel(src, f, ParallelOptions{2, 4, {}});
+  const auto r3 = train_parallel(src, f, ParallelOptions{2, 1, {}});
+  expect_same(r1, r2);
+  expect_same(r1, r3);
+  for (const auto& r : r1) EXPECT_FALSE(r.failed) << r.failure;
+}
+
+TEST(TrainParallel, ProgressReportsEveryLearner) {
+  const LearnerSource src = brockett_source(10);
+  int last = 0;
+  ParallelOptions o{2, 3, [&](int done, int total, long) {
+                      EXPECT_EQ(total, 10);
+                      EXPECT_GT(done, last);
+                      last = done;
+                    }};
+  train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, o);
+  EXPECT_EQ(last, 10);
+}
+
+TEST(TrainParallel, BadLearnerIsNamedByItsGlobalIndex) {
+  LearnerSource src = brockett_source(20);
+  LearnerParams bad;
+  bad.gamma = 1.5;
+  src.params = [bad](int i) { return i == 13 ? bad : LearnerParams{}; };
+  try {
+    train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, ParallelOptions{2, 4, {}});
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.culprit(), "learner 14: gamma");
+  }
+}
+
+}  // namespace hybridlearn
