@@ -108,12 +108,11 @@ BENCHMARK(BM_SerpentUpdates)
     ->Args({0, 256, 1, 5})->Args({0, 256, 1, 10})->Args({0, 256, 1, 30})->Args({0, 256, 1, 60})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3);
 
-// One paper-sized learner (15 links, 315 controllers, 30 boundaries) to its limit cycle, in a
-// batch of 64 such learners on one thread; reported per learner (core-seconds per learner =
-// real time / 64).
+// Paper-sized learners (15 links, 315 controllers, 30 boundaries) run to convergence or the
+// 200 000-hit cap, 16 in one batch on one thread: core-seconds per learner = real time / 16.
 void BM_Serpent15LearnerToLimitCycle(benchmark::State& st) {
   const int which = static_cast<int>(st.range(0));
-  auto src = serpent_source(15, 64, 400000);
+  auto src = serpent_source(15, 16, 200000);
   auto base = src.params;
   src.params = [base](int i) {
     hl::LearnerParams p = base(i);
@@ -131,7 +130,7 @@ void BM_Serpent15LearnerToLimitCycle(benchmark::State& st) {
     }
   }
   st.SetItemsProcessed(done);
-  st.counters["learners"] = 64;
+  st.counters["learners"] = 16;
   st.counters["converged"] = static_cast<double>(converged) / static_cast<double>(st.iterations());
   st.SetLabel(which == 0 ? "dopri" : "cvode");
 }

@@ -40,6 +40,7 @@ struct TrainOptions {
   int threads = 0;
   int batch = 64;
   long max_hits = 0;  // 0: the system's default
+  bool corner_eps_given = false;
   hl::LearnerParams params;
 };
 
@@ -84,7 +85,8 @@ int run_train(TrainOptions o) {
   if (serpent) {
     // Serpent defaults: progress per segment as the reward, a budget fit for 9450 pairs.
     p.reward = hl::RewardKind::segment_integral;
-    p.max_hits = 400000;
+    p.max_hits = 200000;
+    if (!o.corner_eps_given) p.corner_eps = 0.01;
   }
   if (o.max_hits > 0) p.max_hits = o.max_hits;
   if (!o.exploration.empty()) p.exploration = hl::parse_exploration(o.exploration);
@@ -142,10 +144,12 @@ int run_train(TrainOptions o) {
               o.integrator.c_str(), static_cast<unsigned long long>(o.seed), o.trials);
   std::vector<double> iters, rates, pct, pct_bound;
   int failed = 0, not_conv = 0;
-  long hits = 0;
+  long hits = 0, steps = 0, rhs = 0;
   for (int i = 0; i < o.trials; ++i) {
     const hl::LaneResult& r = results[static_cast<std::size_t>(i)];
     hits += r.learning_hits;
+    steps += r.integrator_steps;
+    rhs += r.rhs_evals;
     if (r.failed) {
       ++failed;
       std::printf("trial %d (seed %llu): FAILED: %s\n", i + 1, static_cast<unsigned long long>(r.seed), r.failure.c_str());
@@ -177,7 +181,10 @@ int run_train(TrainOptions o) {
                   mean_of(pct_bound), std_of(pct_bound));
     std::printf("\n");
   }
-  std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s)\n", wall, hits, hits / wall);
+  std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s; %.1f integrator steps and %.1f right-hand "
+              "sides per update, evaluation included)\n",
+              wall, hits, hits / wall, static_cast<double>(steps) / std::max(1L, hits),
+              static_cast<double>(rhs) / std::max(1L, hits));
   return failed ? 1 : 0;
 }
 
@@ -216,11 +223,12 @@ int main(int argc, char** argv) {
   train->add_option("--sigma-n2", o.params.sigma_n2, "Variance window sigma_n^2 (updates)")->capture_default_str();
   train->add_option("--sigma-th2", o.params.sigma_th2, "Exploitation threshold sigma_th^2")->capture_default_str();
   train->add_option("--sigma-inf2", o.params.sigma_inf2, "Variance of under-visited pairs sigma_inf^2")->capture_default_str();
-  train->add_option("--max-hits", o.max_hits, "Learning hits before giving up (default 40000 Brockett, 400000 serpent)");
+  train->add_option("--max-hits", o.max_hits, "Learning hits before giving up (default 40000 Brockett, 200000 serpent)");
   train->add_option("--post-hits", o.params.post_convergence_hits, "Learning hits after convergence")->capture_default_str();
   train->add_option("--converge-window", o.params.converge_window, "Exploiting hits that make a limit cycle")->capture_default_str();
   train->add_option("--eval-hits", o.params.eval_hits, "Hits the greedy rate is measured over")->capture_default_str();
-  train->add_option("--corner-eps", o.params.corner_eps, "Corner rule distance, as a fraction of the box width")->capture_default_str();
+  train->add_option("--corner-eps", o.params.corner_eps, "Corner rule distance, as a fraction of the box width (default 1e-4 Brockett, 0.01 serpent)")
+      ->each([&o](const std::string&) { o.corner_eps_given = true; });
   train->add_option("--rtol", o.rtol, "Integrator relative tolerance (default 1e-8 cvode, 1e-6 dopri)");
   train->add_option("--atol", o.atol, "Integrator absolute tolerance (default 1e-10 cvode, 1e-9 dopri)");
 

@@ -1,6 +1,7 @@
 #include "hybridlearn/core/batch.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
@@ -66,7 +67,15 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   offsets.assign(eta * S, 0.0);
   offset_min.assign(eta * S, 0.0);
   offset_max.assign(eta * S, 0.0);
+  pending_step.assign(eta * S, 0.0);
   valid.assign((eta + 1) * k * S, 0);
+  const auto words = static_cast<std::size_t>(shape_.words());
+  valid_bits.assign((eta + 1) * words * S, 0);
+  inward_bits.assign(eta * words * S, 0);
+  vmax.assign((eta + 1) * S, 0.0);
+  varg.assign((eta + 1) * S, 0);
+  undertried.assign((eta + 1) * S, 0);
+  pair_var.assign((eta + 1) * k * S, 0.0);
   corner_eps.assign(S, 0.0);
   q.assign((eta + 1) * k * S, 0.0);
   q_hist.assign((eta + 1) * k * W * S, 0.0);
@@ -94,6 +103,26 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   for (int l = 0; l < lanes_; ++l)
     load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
               seeds[static_cast<std::size_t>(l)]);
+  // Axis-aligned boundaries shared by every lane?
+  const Eigen::MatrixXd& N0 = problems.front().boundaries.normals;
+  bool axis = true;
+  for (const auto& p : problems) axis = axis && p.boundaries.normals == N0;
+  std::vector<int> idx(static_cast<std::size_t>(shape_.eta), -1);
+  std::vector<double> sgn(static_cast<std::size_t>(shape_.eta), 0.0);
+  for (int i = 0; i < shape_.eta && axis; ++i) {
+    int nz = 0;
+    for (int j = 0; j < shape_.n_internal; ++j)
+      if (N0(i, j) != 0.0) {
+        ++nz;
+        idx[static_cast<std::size_t>(i)] = j;
+        sgn[static_cast<std::size_t>(i)] = N0(i, j);
+      }
+    axis = nz == 1 && std::abs(sgn[static_cast<std::size_t>(i)]) == 1.0;
+  }
+  if (axis) {
+    axis_index_ = std::move(idx);
+    axis_sign_ = std::move(sgn);
+  }
 }
 
 void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& vs, std::uint64_t seed) {
@@ -110,8 +139,27 @@ void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& v
     offset_max[at(i, l)] = p.boundaries.offset_max[i];
   }
   for (int j = 0; j < nI; ++j) centre[at(j, l)] = p.boundaries.centre[j];
-  for (int s = 0; s <= eta; ++s)
-    for (int a = 0; a < k; ++a) valid[at(s * k + a, l)] = vs.valid(s, a) ? 1 : 0;
+  const int words = shape_.words();
+  for (int s = 0; s <= eta; ++s) {
+    int count = 0, first = -1;
+    for (int a = 0; a < k; ++a) {
+      const bool v = vs.valid(s, a);
+      valid[at(s * k + a, l)] = v ? 1 : 0;
+      if (v) {
+        valid_bits[at(s * words + a / 64, l)] |= std::uint64_t{1} << (a % 64);
+        ++count;
+        if (first < 0) first = a;
+      }
+      pair_var[at(s * k + a, l)] = params_[static_cast<std::size_t>(l)].sigma_inf2;
+    }
+    undertried[at(s, l)] = count;
+    varg[at(s, l)] = first;  // every Q is 0: the lowest valid index is the argmax
+  }
+  if (p.system->internal_rate_is_input())
+    for (int i = 0; i < eta; ++i)
+      for (int a = 0; a < k; ++a)
+        if (p.boundaries.normals.row(i).dot(p.controllers.inputs.row(a)) < 0.0)
+          inward_bits[at(i * words + a / 64, l)] |= std::uint64_t{1} << (a % 64);
   const double width = (p.system->upper() - p.system->lower()).maxCoeff();
   corner_eps[static_cast<std::size_t>(l)] = params_[static_cast<std::size_t>(l)].corner_eps * width;
   const RngState r = rng_seed(seed, RngStream::learner);

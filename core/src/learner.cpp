@@ -10,6 +10,14 @@ namespace hybridlearn {
 
 void lane_guards(const LearnerBatch& b, int lane, const double* x_lane_rows, std::size_t row_stride, double* g) {
   const int nI = b.shape().n_internal, eta = b.shape().eta;
+  if (!b.axis_index().empty()) {
+    for (int i = 0; i < eta; ++i) {
+      const int j = b.axis_index()[static_cast<std::size_t>(i)];
+      g[i] = b.axis_sign()[static_cast<std::size_t>(i)] * (x_lane_rows[j * row_stride] - b.centre[b.at(j, lane)]) -
+             b.offsets[b.at(i, lane)];
+    }
+    return;
+  }
   for (int i = 0; i < eta; ++i) {
     double s = 0.0;
     for (int j = 0; j < nI; ++j)
@@ -33,12 +41,32 @@ double ring_variance(const AlignedVector<double>& buf, const LearnerBatch& b, st
   return v / W;
 }
 
-double max_valid_q(const LearnerBatch& b, int lane, int s) {
-  const int k = b.shape().k;
+// Calls f(a) for every controller a whose bit is set in the `words` words at bits[w * stride].
+template <class F>
+void for_each_bit(const std::uint64_t* bits, std::size_t stride, int words, F&& f) {
+  for (int w = 0; w < words; ++w) {
+    std::uint64_t m = bits[static_cast<std::size_t>(w) * stride];
+    while (m) {
+      f(w * 64 + __builtin_ctzll(m));
+      m &= m - 1;
+    }
+  }
+}
+
+// Recomputes V(s) and its argmax (lowest index on ties) from Q.
+void rescan_value(LearnerBatch& b, int lane, int s) {
+  const int k = b.shape().k, words = b.shape().words();
   double best = -std::numeric_limits<double>::infinity();
-  for (int a = 0; a < k; ++a)
-    if (b.valid[b.at(s * k + a, lane)]) best = std::max(best, b.q[b.at(s * k + a, lane)]);
-  return best;
+  int arg = -1;
+  for_each_bit(&b.valid_bits[b.at(s * words, lane)], static_cast<std::size_t>(b.stride()), words, [&](int a) {
+    const double v = b.q[b.at(s * k + a, lane)];
+    if (v > best) {
+      best = v;
+      arg = a;
+    }
+  });
+  b.vmax[b.at(s, lane)] = best;
+  b.varg[b.at(s, lane)] = arg;
 }
 
 std::string fmt(double v) {
@@ -58,38 +86,48 @@ double Learner::pair_variance(const LearnerBatch& b, int lane, int s, int a) {
 }
 
 double Learner::value_variance(const LearnerBatch& b, int lane, int s) {
-  const int k = b.shape().k, W = b.shape().window;
-  for (int a = 0; a < k; ++a)
-    if (b.valid[b.at(s * k + a, lane)] && b.q_count[b.at(s * k + a, lane)] < W) return b.params(lane).sigma_inf2;
-  if (b.v_count[b.at(s, lane)] < W) return b.params(lane).sigma_inf2;
+  const int W = b.shape().window;
+  if (b.undertried[b.at(s, lane)] > 0 || b.v_count[b.at(s, lane)] < W) return b.params(lane).sigma_inf2;
   return ring_variance(b.v_hist, b, static_cast<std::size_t>(s) * W, W, lane);
 }
 
 // The controllers that may follow a hit of boundary state s: E(s), narrowed at a corner to those
 // that point inward at every face the state is within corner_eps of (our rule against Zeno
-// traps: a segment then lasts at least corner_eps / |d . f|, so time cannot stall). If no valid
-// controller does, the one that points most inward at the worst of those faces is used.
+// traps: a segment then lasts at least corner_eps / |d . f|, so time cannot stall). Result:
+// allowed_bits_ (a bitset over controllers); allowed_full_ when it is all of E(s).
 void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
   const BatchShape& sh = b.shape();
-  const int k = sh.k, nI = sh.n_internal, eta = sh.eta;
-  allowed_.clear();
+  const int k = sh.k, nI = sh.n_internal, eta = sh.eta, words = sh.words();
+  const std::size_t S = static_cast<std::size_t>(b.stride());
   near_faces_.clear();
-  std::vector<double>& g = weights_;  // reused as guard scratch here
-  g.resize(static_cast<std::size_t>(eta));
-  lane_guards(b, lane, &b.x[b.at(0, lane)], static_cast<std::size_t>(b.stride()), g.data());
+  guards_.resize(static_cast<std::size_t>(eta));
+  std::vector<double>& g = guards_;
+  lane_guards(b, lane, &b.x[b.at(0, lane)], S, g.data());
   const double eps = b.corner_eps[static_cast<std::size_t>(lane)];
   for (int i = 0; i < eta; ++i)
     if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
+  allowed_bits_.resize(static_cast<std::size_t>(words));
+  for (int w = 0; w < words; ++w) allowed_bits_[static_cast<std::size_t>(w)] = b.valid_bits[b.at(s * words + w, lane)];
+  allowed_full_ = true;
   const bool corner = near_faces_.size() > (s > 0 ? 1u : 0u);
-  if (!corner) {
-    for (int a = 0; a < k; ++a)
-      if (b.valid[b.at(s * k + a, lane)]) allowed_.push_back(a);
-    return;
+  if (!corner) return;
+  allowed_full_ = false;
+  if (b.system().internal_rate_is_input()) {
+    // E(s) AND "inward at face j" for every other face the state is near: a few word ANDs.
+    std::uint64_t any = 0;
+    for (int w = 0; w < words; ++w) {
+      std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)];
+      for (int i : near_faces_)
+        if (i != s - 1) m &= b.inward_bits[b.at(i * words + w, lane)];
+      allowed_bits_[static_cast<std::size_t>(w)] = m;
+      any |= m;
+    }
+    if (any) return;
   }
-  // Internal rates d x_I / dt of each candidate at the current state.
+  // General flows, or no controller inward at every near face: evaluate the candidates' internal
+  // rates at the current state.
   std::vector<int> cand;
-  for (int a = 0; a < k; ++a)
-    if (b.valid[b.at(s * k + a, lane)]) cand.push_back(a);
+  for_each_bit(&b.valid_bits[b.at(s * words, lane)], S, words, [&](int a) { cand.push_back(a); });
   const int nc = static_cast<int>(cand.size());
   const int m = sh.n_input, no = sh.n_ode();
   gather_dx_.assign(static_cast<std::size_t>(no) * nc, 0.0);
@@ -113,8 +151,7 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
   // face the state actually touches (guard within rounding of 0), so the segment cannot have zero
   // length. Tier 3: the controller that points most inward at the worst touched face.
   const double touch = 1e-9 * eps + 1e-12;
-  std::vector<int>& tier2 = near_faces_scratch_;
-  tier2.clear();
+  std::vector<int> tier1, tier2;
   int best = -1;
   double best_margin = -std::numeric_limits<double>::infinity();
   for (int c = 0; c < nc; ++c) {
@@ -127,73 +164,109 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       margin = std::min(margin, -dg);
       if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -touch) touch_margin = std::min(touch_margin, -dg);
     }
-    if (margin > 0.0) allowed_.push_back(cand[c]);
+    if (margin > 0.0) tier1.push_back(cand[c]);
     if (touch_margin > 0.0) tier2.push_back(cand[c]);
     if (touch_margin > best_margin) {
       best_margin = touch_margin;
       best = cand[c];
     }
   }
-  if (allowed_.empty()) {
+  const std::vector<int>* pick = &tier1;
+  if (tier1.empty()) {
     ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-    if (!tier2.empty()) allowed_ = tier2;
-    else if (best >= 0) allowed_.push_back(best);
+    if (!tier2.empty()) pick = &tier2;
+    else {
+      tier2.assign(1, best);
+      pick = &tier2;
+    }
   }
+  std::fill(allowed_bits_.begin(), allowed_bits_.end(), 0);
+  for (int a : *pick)
+    if (a >= 0) allowed_bits_[static_cast<std::size_t>(a / 64)] |= std::uint64_t{1} << (a % 64);
+  (void)k;
 }
 
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
   const LearnerParams& P = b.params(lane);
-  const int k = b.shape().k;
+  const int k = b.shape().k, words = b.shape().words();
+  const std::size_t S = static_cast<std::size_t>(b.stride());
   allowed_controllers(b, lane, s);
   Decision d;
   if (P.exploration == ExplorationRule::per_pair) {
     double mx = 0.0;
-    for (int a = 0; a < k; ++a)
-      if (b.valid[b.at(s * k + a, lane)]) mx = std::max(mx, pair_variance(b, lane, s, a));
+    for_each_bit(&b.valid_bits[b.at(s * words, lane)], S, words,
+                 [&](int a) { mx = std::max(mx, b.pair_var[b.at(s * k + a, lane)]); });
     d.sigma2 = mx;
   } else {
     d.sigma2 = value_variance(b, lane, s);
   }
   const bool exploit = !learning || d.sigma2 < P.sigma_th2;
+  const std::uint64_t* allowed = allowed_bits_.data();
   if (exploit) {
+    d.explore = false;
+    if (allowed_full_) {
+      d.xi = b.varg[b.at(s, lane)];
+      return d;
+    }
     double best = -std::numeric_limits<double>::infinity();
-    for (int a : allowed_) {
+    for_each_bit(allowed, 1, words, [&](int a) {
       const double v = b.q[b.at(s * k + a, lane)];
       if (v > best) {  // ties: the lowest index
         best = v;
         d.xi = a;
       }
-    }
-    d.explore = false;
+    });
     return d;
   }
-  // Explore: draw a valid controller with probability proportional to its pair variance.
-  weights_.resize(allowed_.size());
+  // Explore: draw an allowed controller with probability proportional to its pair variance.
   double total = 0.0;
-  for (std::size_t c = 0; c < allowed_.size(); ++c) {
-    weights_[c] = pair_variance(b, lane, s, allowed_[c]);
-    total += weights_[c];
-  }
+  int count = 0, last = -1;
+  for_each_bit(allowed, 1, words, [&](int a) {
+    total += b.pair_var[b.at(s * k + a, lane)];
+    ++count;
+    last = a;
+  });
   RngState r;
   for (int w = 0; w < 4; ++w) r.s[w] = b.rng[b.at(w, lane)];
   const double draw = rng_uniform(r);
   for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = r.s[w];
   d.explore = true;
+  d.xi = last;
   if (!(total > 0.0)) {  // every candidate has converged exactly: uniform
-    d.xi = allowed_[std::min(allowed_.size() - 1, static_cast<std::size_t>(draw * static_cast<double>(allowed_.size())))];
+    const int target = std::min(count - 1, static_cast<int>(draw * count));
+    int c = 0;
+    for_each_bit(allowed, 1, words, [&](int a) {
+      if (c++ == target) d.xi = a;
+    });
     return d;
   }
-  double acc = 0.0;
   const double target = draw * total;
-  d.xi = allowed_.back();
-  for (std::size_t c = 0; c < allowed_.size(); ++c) {
-    acc += weights_[c];
+  double acc = 0.0;
+  bool found = false;
+  for_each_bit(allowed, 1, words, [&](int a) {
+    if (found) return;
+    acc += b.pair_var[b.at(s * k + a, lane)];
     if (target < acc) {
-      d.xi = allowed_[c];
-      break;
+      d.xi = a;
+      found = true;
     }
-  }
+  });
   return d;
+}
+
+void Learner::rebuild_caches(LearnerBatch& b, int lane) {
+  const BatchShape& sh = b.shape();
+  const int k = sh.k, W = sh.window, words = sh.words();
+  for (int s = 0; s <= sh.eta; ++s) {
+    int under = 0;
+    for (int a = 0; a < k; ++a) {
+      b.pair_var[b.at(s * k + a, lane)] = pair_variance(b, lane, s, a);
+      const bool v = (b.valid_bits[b.at(s * words + a / 64, lane)] >> (a % 64)) & 1u;
+      if (v && b.q_count[b.at(s * k + a, lane)] < W) ++under;
+    }
+    b.undertried[b.at(s, lane)] = under;
+    rescan_value(b, lane, s);
+  }
 }
 
 void Learner::begin_segment(LearnerBatch& b, int lane, int s, const Decision& d) {
@@ -308,14 +381,40 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
   const int s = b.beta[L], a = b.xi[L];
   const int pair = s * k + a;
   double& qsa = b.q[b.at(pair, lane)];
-  qsa += P.alpha * (seg_reward + P.gamma * max_valid_q(b, lane, s_next) - qsa);
+  qsa += P.alpha * (seg_reward + P.gamma * b.vmax[b.at(s_next, lane)] - qsa);
   const std::int32_t cnt = b.q_count[b.at(pair, lane)]++;
   b.q_hist[b.at(pair * W + cnt % W, lane)] = qsa;
+  if (cnt + 1 == W) --b.undertried[b.at(s, lane)];  // a is always valid at s: it was chosen there
+  b.pair_var[b.at(pair, lane)] = pair_variance(b, lane, s, a);
+  {  // V(s) and its argmax, incrementally
+    double& vm = b.vmax[b.at(s, lane)];
+    std::int32_t& va = b.varg[b.at(s, lane)];
+    if (qsa > vm || (qsa == vm && a < va)) {
+      vm = qsa;
+      va = a;
+    } else if (a == va) {
+      rescan_value(b, lane, s);
+    }
+  }
   const std::int32_t vc = b.v_count[b.at(s, lane)]++;
-  b.v_hist[b.at(s * W + vc % W, lane)] = max_valid_q(b, lane, s);
+  b.v_hist[b.at(s * W + vc % W, lane)] = b.vmax[b.at(s, lane)];
 
   // ---- boundary ascent (Section III-B) on the boundary just hit ----
   if (P.step != BoundaryStep::frozen) {
+    // A boundary never moves past the state: an inward step waits (pending) until the state has
+    // left that face, and is then applied at most up to the state's own position. Otherwise the
+    // state would sit outside D-bar, and at the next corner no controller could leave every face
+    // it is outside of. Pending moves of the other faces are applied first.
+    for (int j = 0; j < sh.eta; ++j) {
+      double& pend = b.pending_step[b.at(j, lane)];
+      if (j == i || pend == 0.0) continue;
+      double pos = 0.0;  // d_j.(x - centre): where the state is along d_j
+      for (int q = 0; q < nI; ++q)
+        pos += b.normals[b.at(j * nI + q, lane)] * (b.x[b.at(q, lane)] - b.centre[b.at(q, lane)]);
+      double& h = b.offsets[b.at(j, lane)];
+      h = std::max({h + pend, pos, b.offset_min[b.at(j, lane)]});
+      pend = 0.0;
+    }
     RngState rs_;
     for (int w = 0; w < 4; ++w) rs_.s[w] = b.rng[b.at(w, lane)];
     const double sign = rng_uniform(rs_) < 0.5 ? -1.0 : 1.0;
@@ -327,9 +426,16 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
       // Had boundary i stood dp further out, the segment would have flown dp / gdot longer and
       // gathered R * dp / gdot more reward: dR. (First order in dp; exact for Brockett.)
       const double dR = rate[static_cast<std::size_t>(rrow) * rs] * dp / gdot;
-      const double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
+      double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
+      // The local step trusts the finite difference only within the probe: |step| <= |dp|.
+      if (P.step == BoundaryStep::local) step = std::clamp(step, -P.delta_p, P.delta_p);
       double& h = b.offsets[b.at(i, lane)];
-      h = std::clamp(h + step, b.offset_min[b.at(i, lane)], b.offset_max[b.at(i, lane)]);
+      if (step >= 0.0) {
+        h = std::min(h + step, b.offset_max[b.at(i, lane)]);
+      } else {
+        double& pend = b.pending_step[b.at(i, lane)];
+        pend = std::max(pend + step, b.offset_min[b.at(i, lane)] - h);
+      }
     }
   }
   const long n = ++b.hits[L];

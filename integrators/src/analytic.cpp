@@ -1,11 +1,11 @@
 #include "hybridlearn/integrators/analytic.hpp"
 
 #include <cmath>
-#include <limits>
 #include <string>
 #include <vector>
 
 #include "hybridlearn/core/error.hpp"
+#include "hybridlearn/integrators/dopri.hpp"
 
 namespace hybridlearn {
 
@@ -15,29 +15,18 @@ void AnalyticIntegrator::run(LearnerBatch& b, HitHandler& handler) {
     throw Error("the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
                 "' has none (use --integrator cvode)");
   const BatchShape& sh = b.shape();
-  const int S = b.stride(), B = b.lanes(), nI = sh.n_internal, eta = sh.eta, no = sh.n_ode();
+  const int S = b.stride(), B = b.lanes(), no = sh.n_ode();
   AlignedVector<double> tau(static_cast<std::size_t>(S), 0.0), x1(static_cast<std::size_t>(no) * S, 0.0);
   std::vector<int> hit_lanes;
-  std::vector<double> g(static_cast<std::size_t>(eta));
   hit_lanes.reserve(static_cast<std::size_t>(B));
   for (;;) {
     hit_lanes.clear();
     for (int l = 0; l < B; ++l) {
       tau[static_cast<std::size_t>(l)] = 0.0;
       if (!b.active(l)) continue;
-      lane_guards(b, l, &b.x[b.at(0, l)], static_cast<std::size_t>(S), g.data());
-      double best = std::numeric_limits<double>::infinity();
-      int which = -1;
-      for (int i = 0; i < eta; ++i) {
-        double rate = 0.0;  // d g_i / dt = d_i . u
-        for (int j = 0; j < nI; ++j) rate += b.normals[b.at(i * nI + j, l)] * b.u[b.at(j, l)];
-        if (rate <= 0.0) continue;
-        const double ti = std::max(0.0, -g[static_cast<std::size_t>(i)] / rate);
-        if (ti < best) {
-          best = ti;
-          which = i;
-        }
-      }
+      const Crossing c = exact_crossing(b, l);
+      const double best = c.tau;
+      const int which = c.boundary;
       if (which < 0) {
         b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
                            " moves away from or along every boundary: no crossing ahead");

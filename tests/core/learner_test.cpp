@@ -50,6 +50,7 @@ TEST(Learner, UpdateTenOnHandComputedNumbers) {
   Q(b, 3, 0) = 0.8;   // the only valid controller at boundary 3 (+x)
   Q(b, 3, 1) = 50.0;  // invalid at boundary 3: must not enter max_a Q(s', a)
   place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner::rebuild_caches(b, 0);  // Q was edited by hand
   Learner L;
   const int lane = 0;
   L.on_hits(b, std::span<const int>(&lane, 1));
@@ -103,6 +104,7 @@ TEST(Learner, ExplorationDrawsProportionalToVariance) {
     expect[valid[j]] = 2 * d * d / 3;
     total += 2 * d * d / 3;
   }
+  Learner::rebuild_caches(b, 0);
   Learner L;
   std::map<int, int> count;
   const int n = 40000;
@@ -134,6 +136,7 @@ TEST(Learner, ExploitationPicksTheArgmaxOverValidControllersOnly) {
   b.v_count[b.at(1, 0)] = 3;
   Q(b, 1, invalid) = 100.0;
   Q(b, 1, best) = 2.0;
+  Learner::rebuild_caches(b, 0);
   Learner L;
   const Learner::Decision d = L.decide(b, 0, 1, true);
   EXPECT_FALSE(d.explore);
@@ -150,9 +153,11 @@ TEST(Learner, LiteralRuleNeedsEveryPairBelowThreshold) {
   for (int a = 0; a < 32; ++a)
     if (b.valid[b.at(32 + a, 0)]) valid.push_back(a);
   for (int a : valid) set_history(b, 1, a, {0.3, 0.3, 0.3});
+  Learner::rebuild_caches(b, 0);
   Learner L;
   EXPECT_FALSE(L.decide(b, 0, 1, true).explore);
   set_history(b, 1, valid[3], {0.3, 0.3, 0.5});  // one pair moving by 0.2 > sigma_th = 0.025
+  Learner::rebuild_caches(b, 0);
   const auto d = L.decide(b, 0, 1, true);
   EXPECT_TRUE(d.explore);
   EXPECT_NEAR(d.sigma2, Learner::pair_variance(b, 0, 1, valid[3]), 1e-15);
@@ -164,16 +169,37 @@ TEST(Learner, BoundaryStepMovesAlongTheNormalAndStaysInRange) {
     p.step = step;
     LearnerBatch b = one_lane(testing::square_problem(0.5), p);
     // Controller 1 (+x) flew from state 3 to boundary 1 at (0.5, 0.2): dx_E/dt = x1 u2 - x2 u1 = -0.2,
-    // d g_1 / dt = u_x = 1, so dR/dp = -0.2 and the boundary moves inward.
+    // d g_1 / dt = u_x = 1, so dR/dp = -0.2 and the boundary must move inward.
     place_hit(b, 3, 0, 0, {0.5, 0.2}, 0.0, 1.0, 0.0, -0.2);
     Learner L;
     const int lane = 0;
     L.on_hits(b, std::span<const int>(&lane, 1));
-    const double expect = step == BoundaryStep::local ? 0.5 - 0.1 * 0.02 * 0.2 : 0.5 - 0.1 * 0.2;
-    EXPECT_NEAR(b.offsets[b.at(0, 0)], expect, 1e-15) << to_string(step);
-    for (int i = 1; i < 4; ++i) EXPECT_EQ(b.offsets[b.at(i, 0)], 0.5);  // only the boundary hit moves
+    const double move = step == BoundaryStep::local ? -0.1 * 0.02 * 0.2 : -0.1 * 0.2;
+    // The state sits on boundary 1, so the inward move waits until it has left the face...
+    EXPECT_EQ(b.offsets[b.at(0, 0)], 0.5) << to_string(step);
+    EXPECT_NEAR(b.pending_step[b.at(0, 0)], move, 1e-15) << to_string(step);
+    // ...and is applied at the next hit elsewhere (boundary 3, x = -0.5), along d_1 only.
+    place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 2.0, -0.2, 0.0);
+    L.on_hits(b, std::span<const int>(&lane, 1));
+    EXPECT_NEAR(b.offsets[b.at(0, 0)], 0.5 + move, 1e-15) << to_string(step);
+    EXPECT_EQ(b.pending_step[b.at(0, 0)], 0.0);
+    EXPECT_EQ(b.offsets[b.at(1, 0)], 0.5);
+    EXPECT_EQ(b.offsets[b.at(3, 0)], 0.5);
   }
-  // Clamped at offset_max: at (0.999, -0.9) under +x the rate is +0.9, pushing outward past 1.
+  // A pending inward move never passes the state: the state is still at x = 0.49.
+  {
+    LearnerParams p;
+    p.step = BoundaryStep::literal;
+    LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+    b.pending_step[b.at(0, 0)] = -0.3;
+    place_hit(b, 1, 1, 1, {0.49, 0.5}, 0.0, 1.0, 0.0, 0.1);  // hit boundary 2 near boundary 1
+    Learner L;
+    const int lane = 0;
+    L.on_hits(b, std::span<const int>(&lane, 1));
+    EXPECT_NEAR(b.offsets[b.at(0, 0)], 0.49, 1e-15);
+  }
+  // Outward moves apply at once and are clamped at offset_max: at (0.999, -0.9) under +x the
+  // rate is +0.9, pushing outward past 1.
   LearnerParams p;
   p.step = BoundaryStep::literal;
   p.c = 1.0;
@@ -183,6 +209,20 @@ TEST(Learner, BoundaryStepMovesAlongTheNormalAndStaysInRange) {
   const int lane = 0;
   L.on_hits(b, std::span<const int>(&lane, 1));
   EXPECT_EQ(b.offsets[b.at(0, 0)], 1.0);
+}
+
+TEST(Learner, LocalStepIsBoundedByTheProbe) {
+  LearnerParams p;
+  p.c = 1.0;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  // A grazing crossing (d g/dt = 0.01, R = 0.504) makes c dR = 0.02 * 50: the step is capped at |dp|.
+  b.controllers[b.at(0 * 2 + 0, 0)] = 0.01;
+  b.controllers[b.at(0 * 2 + 1, 0)] = 1.0;
+  place_hit(b, 3, 0, 0, {0.5, -0.4}, 0.0, 1.0, 0.0, 0.4);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  EXPECT_NEAR(b.offsets[b.at(0, 0)], 0.52, 1e-15);
 }
 
 // A crafted Zeno trap: near the top-right corner, the greedy table sends the state up-left from
@@ -210,6 +250,7 @@ double run_trap(double corner_eps, LaneResult* out) {
   Q(b, 3, 3) = 1.0;
   Q(b, 4, 3) = 1.0;
   Q(b, 0, 3) = 1.0;
+  Learner::rebuild_caches(b, 0);
   b.x[b.at(0, 0)] = 0.9;  // start close to the corner
   b.x[b.at(1, 0)] = 0.8;
   AnalyticIntegrator integ;

@@ -43,6 +43,7 @@ struct BatchShape {
   int window = 3;   // sigma_n^2
   int period = 8;   // longest limit-cycle period looked for
   int n_ode() const { return n_internal + n_external + 1; }
+  int words() const { return (k + 63) / 64; }  // 64-bit words of one controller bitset
   bool operator==(const BatchShape&) const = default;
 };
 
@@ -57,6 +58,11 @@ class LearnerBatch {
   int stride() const noexcept { return stride_; }
   const BatchShape& shape() const noexcept { return shape_; }
   const HybridSystem& system() const noexcept { return *system_; }
+  // When every lane's boundaries are the same axis-aligned set (d_i = +-e_j, as for the serpent and
+  // Brockett with eta = 4), guards cost O(eta) instead of O(eta n_I): face i is axis_index[i] with
+  // sign axis_sign[i]. Empty otherwise.
+  const std::vector<int>& axis_index() const noexcept { return axis_index_; }
+  const std::vector<double>& axis_sign() const noexcept { return axis_sign_; }
   const LearnerParams& params(int lane) const { return params_[static_cast<std::size_t>(lane)]; }
   std::size_t at(int item, int lane) const noexcept {
     return static_cast<std::size_t>(item) * static_cast<std::size_t>(stride_) + static_cast<std::size_t>(lane);
@@ -82,7 +88,15 @@ class LearnerBatch {
   AlignedVector<double> offsets;      // (eta x stride)    h_i, learned
   AlignedVector<double> offset_min;   // (eta x stride)
   AlignedVector<double> offset_max;   // (eta x stride)
+  AlignedVector<double> pending_step; // (eta x stride)    inward boundary moves waiting for the state to leave
   AlignedVector<std::uint8_t> valid;  // ((eta+1)*k x stride) E(beta) mask
+  // ---- derived, read-mostly caches (kept in step with the above by the learner) ----
+  AlignedVector<std::uint64_t> valid_bits;   // ((eta+1)*words x stride) E(beta) as bitsets
+  AlignedVector<std::uint64_t> inward_bits;  // (eta*words x stride) bit a of face i: d_i.u_a < 0 (f_I = u only)
+  AlignedVector<double> vmax;                // ((eta+1) x stride) V(s) = max over E(s) of Q(s, .)
+  AlignedVector<std::int32_t> varg;          // ((eta+1) x stride) its argmax (lowest index on ties)
+  AlignedVector<std::int32_t> undertried;    // ((eta+1) x stride) valid pairs of s with < sigma_n^2 updates
+  AlignedVector<double> pair_var;            // ((eta+1)*k x stride) sigma^2(s, a), sigma_inf^2 while under-tried
   AlignedVector<double> corner_eps;   // (1 x stride)      absolute "at a face" distance
   // ---- the learner ----
   AlignedVector<double> q;             // ((eta+1)*k x stride)
@@ -113,6 +127,8 @@ class LearnerBatch {
   BatchShape shape_;
   std::shared_ptr<const HybridSystem> system_;
   std::vector<LearnerParams> params_;
+  std::vector<int> axis_index_;
+  std::vector<double> axis_sign_;
   void load_lane(int lane, const LearningProblem& p, const ValidSets& valid_sets, std::uint64_t seed);
 };
 

@@ -52,6 +52,9 @@ class Learner final : public HitHandler {
   // sigma^2 of one pair (sigma_inf^2 while it has fewer than sigma_n^2 updates).
   static double pair_variance(const LearnerBatch& b, int lane, int s, int a);
   static double value_variance(const LearnerBatch& b, int lane, int s);
+  // Recomputes a lane's derived caches (V(s), argmax, pair variances, under-tried counts) from its
+  // Q table and histories; for code (tests, a resume) that edits those buffers directly.
+  static void rebuild_caches(LearnerBatch& b, int lane);
 
  private:
   void process(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
@@ -59,8 +62,10 @@ class Learner final : public HitHandler {
   void allowed_controllers(LearnerBatch& b, int lane, int s);
   TraceSink* trace_;
   // scratch, reused across calls
-  std::vector<int> allowed_, near_faces_, near_faces_scratch_;
-  std::vector<double> weights_, gather_x_, gather_u_, gather_p_, gather_dx_, xrow_;
+  std::vector<int> near_faces_;
+  std::vector<std::uint64_t> allowed_bits_;
+  bool allowed_full_ = true;
+  std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, xrow_;
 };
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results.
