@@ -78,35 +78,49 @@ hl::LearnerSource serpent_source(int links, int lanes, long hits) {
   return s;
 }
 
+// 0: batched Dormand-Prince at its defaults (rtol 1e-6); 1: CVODE at its defaults (rtol 1e-8);
+// 2: CVODE at the same rtol 1e-6 / atol 1e-9 as the batched one.
 hl::IntegratorFactory backend(int which) {
   if (which == 0) return [] { return std::make_unique<hl::BatchedDopriIntegrator>(); };
+  if (which == 2) {
+    hl::CvodeOptions o;
+    o.rtol = 1e-6;
+    o.atol = 1e-9;
+    return [o] { return std::make_unique<hl::CvodeIntegrator>(o); };
+  }
   return [] { return std::make_unique<hl::CvodeIntegrator>(); };
 }
+const char* backend_name(int which) { return which == 0 ? "dopri" : which == 1 ? "cvode" : "cvode-1e-6"; }
 
 // args: backend (0 dopri, 1 cvode), lanes, threads, links
 void BM_SerpentUpdates(benchmark::State& st) {
   const int which = static_cast<int>(st.range(0)), lanes = static_cast<int>(st.range(1)),
             threads = static_cast<int>(st.range(2)), links = static_cast<int>(st.range(3));
-  const long hits = 200;
+  const long hits = 1000;
   const auto src = serpent_source(links, lanes, hits);
   hl::ParallelOptions o;
   o.threads = threads;
-  o.chunk_lanes = 64;
+  o.chunk_lanes = 8;
   long done = 0;
   for (auto _ : st) {
     const auto res = hl::train_parallel(src, backend(which), o);
     for (const auto& r : res) done += r.learning_hits + 1;
   }
   st.SetItemsProcessed(done);
-  st.SetLabel(which == 0 ? "dopri" : "cvode");
+  st.SetLabel(backend_name(which));
 }
+// Each learner runs 1000 learning updates (set-up included: problem draw, validation, buffers).
 BENCHMARK(BM_SerpentUpdates)
     ->ArgNames({"backend", "lanes", "threads", "links"})
-    ->Args({0, 1, 1, 15})->Args({0, 64, 1, 15})->Args({0, 1024, 1, 15})->Args({0, 4096, 1, 15})->Args({0, 16384, 1, 15})
-    ->Args({1, 1, 1, 15})->Args({1, 64, 1, 15})->Args({1, 1024, 1, 15})
-    ->Args({0, 1024, 2, 15})->Args({1, 1024, 2, 15})
-    ->Args({0, 256, 1, 5})->Args({0, 256, 1, 10})->Args({0, 256, 1, 30})->Args({0, 256, 1, 60})
+    ->Args({0, 1, 1, 15})->Args({0, 64, 1, 15})->Args({0, 256, 1, 15})->Args({0, 256, 2, 15})
+    ->Args({1, 8, 1, 15})->Args({2, 8, 1, 15})->Args({2, 16, 2, 15})
+    ->Args({0, 64, 1, 5})->Args({0, 64, 1, 10})->Args({0, 64, 1, 30})->Args({0, 64, 1, 60})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3);
+// The large batches, once each (minutes otherwise).
+BENCHMARK(BM_SerpentUpdates)
+    ->ArgNames({"backend", "lanes", "threads", "links"})
+    ->Args({0, 1024, 1, 15})->Args({0, 4096, 1, 15})
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
 
 // Paper-sized learners (15 links, 315 controllers, 30 boundaries) run to convergence or the
 // 200 000-hit cap, 16 in one batch on one thread: core-seconds per learner = real time / 16.
@@ -132,7 +146,7 @@ void BM_Serpent15LearnerToLimitCycle(benchmark::State& st) {
   st.SetItemsProcessed(done);
   st.counters["learners"] = 16;
   st.counters["converged"] = static_cast<double>(converged) / static_cast<double>(st.iterations());
-  st.SetLabel(which == 0 ? "dopri" : "cvode");
+  st.SetLabel(backend_name(which));
 }
 BENCHMARK(BM_Serpent15LearnerToLimitCycle)->Arg(0)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 

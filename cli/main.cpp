@@ -38,7 +38,7 @@ struct TrainOptions {
   std::string exploration, boundary_step, reward;
   double rtol = 0, atol = 0;  // 0: the integrator's default
   int threads = 0;
-  int batch = 64;
+  int batch = 8;
   long max_hits = 0;  // 0: the system's default
   bool corner_eps_given = false;
   hl::LearnerParams params;

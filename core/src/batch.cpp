@@ -29,6 +29,9 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   int period = 0;
   for (const auto& p : params) period = std::max(period, p.max_cycle_period ? p.max_cycle_period : 2 * shape_.eta);
   shape_.period = period;
+  int window = 2;
+  for (const auto& p : params) window = std::max(window, p.converge_window);
+  shape_.cycle_window = window;
 
   std::vector<ValidSets> valid_sets;
   valid_sets.reserve(problems.size());
@@ -54,6 +57,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
              m = static_cast<std::size_t>(shape_.n_input), eta = static_cast<std::size_t>(shape_.eta),
              k = static_cast<std::size_t>(shape_.k), W = static_cast<std::size_t>(shape_.window),
              P = static_cast<std::size_t>(shape_.period);
+  (void)P;
   x.assign(n_ode * S, 0.0);
   t.assign(S, 0.0);
   u.assign(m * S, 0.0);
@@ -91,8 +95,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   explore_hits.assign(S, 0);
   streak.assign(S, 0);
   converged_at.assign(S, -1);
-  cycle_ring.assign((P + 1) * S, -1);
-  cycle_match.assign(P * S, 0);
+  cycle_ring.assign(static_cast<std::size_t>(shape_.cycle_window) * S, -1);
   eval_hits.assign(S, 0);
   eval_t0.assign(S, 0.0);
   eval_r0.assign(S, 0.0);

@@ -96,6 +96,45 @@ void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, con
   }
 
   const double width = (upper - lower).maxCoeff();
+  // Axis-aligned sets (every normal +-e_j, every axis closed on both sides, as for the serpent):
+  // D-bar is a box, so the checks are closed-form, O(eta), instead of 2 n_I + 1 LPs.
+  {
+    Eigen::VectorXd hi_min = Eigen::VectorXd::Constant(n, INFINITY), lo_min = hi_min, hi_max = hi_min,
+                    lo_max = hi_min;
+    bool axis = true;
+    for (int i = 0; i < eta && axis; ++i) {
+      int nz = 0, j0 = -1;
+      for (int j = 0; j < n; ++j)
+        if (b.normals(i, j) != 0.0) {
+          ++nz;
+          j0 = j;
+        }
+      axis = nz == 1 && std::abs(b.normals(i, j0)) == 1.0;
+      if (!axis) break;
+      auto& mn = b.normals(i, j0) > 0 ? hi_min : lo_min;
+      auto& mx = b.normals(i, j0) > 0 ? hi_max : lo_max;
+      mn[j0] = std::min(mn[j0], b.offset_min[i]);
+      mx[j0] = std::min(mx[j0], b.offset_max[i]);
+    }
+    for (int j = 0; j < n && axis; ++j) axis = std::isfinite(hi_min[j]) && std::isfinite(lo_min[j]);
+    if (axis) {
+      for (int j = 0; j < n; ++j) {
+        const std::string ax = "x_I[" + std::to_string(j + 1) + "]";
+        if (!(hi_min[j] + lo_min[j] > 1e-12 * width))
+          throw ValidationError("boundary set", "D-bar is empty at the smallest offsets: the boundaries on " + ax +
+                                                    " leave no room between them");
+        if (b.centre[j] + hi_max[j] > upper[j] + 1e-9 * width)
+          throw ValidationError("boundary set", "at the largest offsets D-bar reaches +" + ax + " = " +
+                                                    num(b.centre[j] + hi_max[j]) + ", outside the bounds [" +
+                                                    num(lower[j]) + ", " + num(upper[j]) + "]");
+        if (b.centre[j] - lo_max[j] < lower[j] - 1e-9 * width)
+          throw ValidationError("boundary set", "at the largest offsets D-bar reaches -" + ax + " = " +
+                                                    num(b.centre[j] - lo_max[j]) + ", outside the bounds [" +
+                                                    num(lower[j]) + ", " + num(upper[j]) + "]");
+      }
+      return;
+    }
+  }
   // D-bar = {x : A x < b} grows with every offset, so emptiness is checked at the smallest
   // offsets and containment in the box at the largest: then every offset in range is fine.
   const ChebyshevResult inner = chebyshev_centre(b.normals, rhs(b, b.offset_min), width);

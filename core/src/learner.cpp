@@ -123,6 +123,20 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       any |= m;
     }
     if (any) return;
+    // Tier 2 with bitsets (see below): inward at every face the state touches.
+    const double touch = 1e-9 * eps + 1e-12;
+    any = 0;
+    for (int w = 0; w < words; ++w) {
+      std::uint64_t m = b.valid_bits[b.at(s * words + w, lane)];
+      for (int i : near_faces_)
+        if (i != s - 1 && g[static_cast<std::size_t>(i)] >= -touch) m &= b.inward_bits[b.at(i * words + w, lane)];
+      allowed_bits_[static_cast<std::size_t>(w)] = m;
+      any |= m;
+    }
+    if (any) {
+      ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+      return;
+    }
   }
   // General flows, or no controller inward at every near face: evaluate the candidates' internal
   // rates at the current state.
@@ -444,16 +458,20 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
   // ---- next controller, convergence ----
   Decision d = decide(b, lane, s_next, true);
   b.streak[L] = d.explore ? 0 : b.streak[L] + 1;
-  const int Pp = sh.period;
-  const int code = s_next * k + d.xi;
+  // Limit cycle: checked only once the exploit streak is a full window long (O(window * p) then,
+  // nothing per hit before): the last window codes repeat with some period p <= max period.
+  const int R = sh.cycle_window;
+  b.cycle_ring[b.at(static_cast<int>(n % R), lane)] = s_next * k + d.xi;
   bool periodic = false;
-  for (int p = 1; p <= Pp; ++p) {
-    const int prev = b.cycle_ring[b.at(static_cast<int>((n - p) % (Pp + 1) + (n - p < 0 ? Pp + 1 : 0)), lane)];
-    std::int32_t& run = b.cycle_match[b.at(p - 1, lane)];
-    run = (prev == code) ? run + 1 : 0;
-    if (run >= P.converge_window - p) periodic = true;
+  if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window) {
+    // A period must repeat at least twice inside the window to count.
+    const int pmax = std::min(sh.period, P.converge_window / 2);
+    for (int p = 1; p <= pmax && !periodic; ++p) {
+      periodic = true;
+      for (long t = n; t > n - (P.converge_window - p) && periodic; --t)
+        periodic = b.cycle_ring[b.at(static_cast<int>(t % R), lane)] == b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)];
+    }
   }
-  b.cycle_ring[b.at(static_cast<int>(n % (Pp + 1)), lane)] = code;
   if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window && periodic) b.converged_at[L] = n - b.streak[L];
   const bool done_learning =
       (b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits) ||

@@ -42,6 +42,7 @@ struct BatchShape {
   int eta = 0, k = 0;
   int window = 3;   // sigma_n^2
   int period = 8;   // longest limit-cycle period looked for
+  int cycle_window = 200;  // (beta, xi) codes remembered for the limit-cycle check
   int n_ode() const { return n_internal + n_external + 1; }
   int words() const { return (k + 63) / 64; }  // 64-bit words of one controller bitset
   bool operator==(const BatchShape&) const = default;
@@ -114,8 +115,7 @@ class LearnerBatch {
   AlignedVector<std::int64_t> explore_hits;  // (1 x stride)
   AlignedVector<std::int64_t> streak;        // (1 x stride) consecutive exploiting decisions
   AlignedVector<std::int64_t> converged_at;  // (1 x stride) -1 until converged
-  AlignedVector<std::int32_t> cycle_ring;    // (period+1 x stride) last (beta, xi) codes
-  AlignedVector<std::int32_t> cycle_match;   // (period x stride) run length of code[t] == code[t-p-1]
+  AlignedVector<std::int32_t> cycle_ring;    // (cycle_window x stride) last (beta, xi) codes, by hit number
   AlignedVector<std::int64_t> eval_hits;     // (1 x stride)
   AlignedVector<double> eval_t0, eval_r0;    // (1 x stride)
   AlignedVector<std::int64_t> steps, rhs_evals, corner_fallbacks;  // (1 x stride) integrator/learner stats

@@ -43,7 +43,8 @@ struct LearnerParams {
   RewardKind reward = RewardKind::segment_mean;
 
   // Convergence: a stable limit cycle = converge_window consecutive exploiting hits whose
-  // (beta, xi) sequence is periodic with a period <= max_cycle_period (0: 2 * eta).
+  // (beta, xi) sequence is periodic with a period <= max_cycle_period (0: 2 * eta), and at most
+  // converge_window / 2 so the cycle repeats at least twice inside the window.
   int converge_window = 200;
   int max_cycle_period = 0;
   long max_hits = 40000;               // learning hits before giving up ("not converged")

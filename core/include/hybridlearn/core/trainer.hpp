@@ -27,7 +27,7 @@ using IntegratorFactory = std::function<std::unique_ptr<SegmentIntegrator>()>;
 
 struct ParallelOptions {
   int threads = 0;        // 0: all hardware threads
-  int chunk_lanes = 64;   // lanes per LearnerBatch
+  int chunk_lanes = 8;    // lanes per LearnerBatch (one SIMD block; docs/performance.md)
   // Called after each chunk (from a worker thread, serialised): learners finished so far.
   std::function<void(int done, int total, long hits)> progress;
 };
