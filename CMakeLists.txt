@@ -67,6 +67,10 @@ add_executable(hybridlearn_cli cli/main.cpp cli/simulate.cpp cli/trace_csv.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
 
+add_executable(train_brockett_batch examples/train_brockett_batch.cpp)
+set_target_properties(train_brockett_batch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)
+target_link_libraries(train_brockett_batch PRIVATE hybridlearn hybridlearn_warnings)
+
 if(HYBRIDLEARN_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
