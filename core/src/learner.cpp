@@ -316,8 +316,8 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
     for (int j = 0; j < np; ++j) gather_p_[static_cast<std::size_t>(j) * nh + c] = b.sys_params[b.at(j, l)];
   }
   b.system().flow(nh, nh, gather_x_.data(), gather_u_.data(), np ? gather_p_.data() : nullptr, gather_dx_.data());
-  std::vector<double> rates(gather_dx_);  // process() reuses the gather scratch
-  for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates.data() + c, static_cast<std::size_t>(nh));
+  rates_.swap(gather_dx_);  // process() may reuse the gather scratch at a corner
+  for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates_.data() + c, static_cast<std::size_t>(nh));
 }
 
 void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {

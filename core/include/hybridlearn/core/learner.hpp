@@ -65,7 +65,7 @@ class Learner final : public HitHandler {
   std::vector<int> near_faces_;
   std::vector<std::uint64_t> allowed_bits_;
   bool allowed_full_ = true;
-  std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, xrow_;
+  std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results.
