@@ -24,20 +24,10 @@ void AnalyticIntegrator::run(LearnerBatch& b, HitHandler& handler) {
     for (int l = 0; l < B; ++l) {
       tau[static_cast<std::size_t>(l)] = 0.0;
       if (!b.active(l)) continue;
-      const Crossing c = exact_crossing(b, l);
-      const double best = c.tau;
-      const int which = c.boundary;
-      if (which < 0) {
-        b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
-                           " moves away from or along every boundary: no crossing ahead");
-        continue;
-      }
-      if (best > b.params(l).max_segment_time) {
-        b.fail_lane(l, "no boundary crossing within max_segment_time");
-        continue;
-      }
-      tau[static_cast<std::size_t>(l)] = best;
-      b.hit[static_cast<std::size_t>(l)] = which;
+      Crossing c;
+      if (!crossing_or_fail(b, l, c)) continue;
+      tau[static_cast<std::size_t>(l)] = c.tau;
+      b.hit[static_cast<std::size_t>(l)] = c.boundary;
       hit_lanes.push_back(l);
     }
     if (hit_lanes.empty()) break;

@@ -47,6 +47,20 @@ Crossing exact_crossing(const LearnerBatch& b, int l) {
   return {best, which};
 }
 
+bool crossing_or_fail(LearnerBatch& b, int l, Crossing& c) {
+  c = exact_crossing(b, l);
+  if (c.boundary < 0) {
+    b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
+                       " moves away from or along every boundary: no crossing ahead");
+    return false;
+  }
+  if (c.tau > b.params(l).max_segment_time) {
+    b.fail_lane(l, "no boundary crossing within max_segment_time");
+    return false;
+  }
+  return true;
+}
+
 namespace {
 
 // Dormand-Prince 5(4) tableau (Hairer, Norsett & Wanner, Table 5.2).
@@ -127,16 +141,8 @@ void BatchedDopriIntegrator::run(LearnerBatch& b, HitHandler& handler) {
     std::vector<int> live;
     for (int l : lanes) {
       if (!b.active(l)) continue;
-      const Crossing c = exact_crossing(b, l);
-      if (c.boundary < 0) {
-        b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
-                           " moves away from or along every boundary: no crossing ahead");
-        continue;
-      }
-      if (c.tau > b.params(l).max_segment_time) {
-        b.fail_lane(l, "no boundary crossing within max_segment_time");
-        continue;
-      }
+      Crossing c;
+      if (!crossing_or_fail(b, l, c)) continue;
       const auto L = static_cast<std::size_t>(l);
       w.t_end[L] = b.t[L] + c.tau;
       w.target[L] = c.boundary;

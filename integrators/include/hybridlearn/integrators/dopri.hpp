@@ -35,5 +35,8 @@ struct Crossing {
   int boundary;
 };
 Crossing exact_crossing(const LearnerBatch& b, int lane);
+// exact_crossing, or marks the lane failed (no crossing ahead, or beyond max_segment_time) and
+// returns false.
+bool crossing_or_fail(LearnerBatch& b, int lane, Crossing& out);
 
 }  // namespace hybridlearn
