@@ -86,7 +86,7 @@ int run_train(TrainOptions o) {
     // Serpent defaults: progress per segment as the reward, a budget fit for 9450 pairs.
     p.reward = hl::RewardKind::segment_integral;
     p.max_hits = 200000;
-    if (!o.corner_eps_given) p.corner_eps = 0.01;
+    if (!o.corner_eps_given) p.corner_eps = 0.1;
   }
   if (o.max_hits > 0) p.max_hits = o.max_hits;
   if (!o.exploration.empty()) p.exploration = hl::parse_exploration(o.exploration);
@@ -215,7 +215,7 @@ int main(int argc, char** argv) {
   train->add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   train->add_option("--exploration", o.exploration, "Override the mode's exploration rule: value or per-pair");
   train->add_option("--boundary-step", o.boundary_step, "Override the mode's boundary step: local, literal or frozen");
-  train->add_option("--reward", o.reward, "Segment reward: mean (Brockett default) or integral (serpent default)");
+  train->add_option("--reward", o.reward, "Segment reward: mean (Brockett default), integral (serpent default) or excess (integral - average rate x duration)");
   train->add_option("--alpha", o.params.alpha, "Learning rate alpha of (10)")->capture_default_str();
   train->add_option("--gamma", o.params.gamma, "Discount gamma of (10)")->capture_default_str();
   train->add_option("--c", o.params.c, "Boundary step size c")->capture_default_str();
@@ -227,7 +227,7 @@ int main(int argc, char** argv) {
   train->add_option("--post-hits", o.params.post_convergence_hits, "Learning hits after convergence")->capture_default_str();
   train->add_option("--converge-window", o.params.converge_window, "Exploiting hits that make a limit cycle")->capture_default_str();
   train->add_option("--eval-hits", o.params.eval_hits, "Hits the greedy rate is measured over")->capture_default_str();
-  train->add_option("--corner-eps", o.params.corner_eps, "Corner rule distance, as a fraction of the box width (default 1e-4 Brockett, 0.01 serpent)")
+  train->add_option("--corner-eps", o.params.corner_eps, "Corner rule distance, as a fraction of the box width (default 1e-4 Brockett, 0.1 serpent)")
       ->each([&o](const std::string&) { o.corner_eps_given = true; });
   train->add_option("--rtol", o.rtol, "Integrator relative tolerance (default 1e-8 cvode, 1e-6 dopri)");
   train->add_option("--atol", o.atol, "Integrator absolute tolerance (default 1e-10 cvode, 1e-9 dopri)");

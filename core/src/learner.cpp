@@ -134,7 +134,37 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       any |= m;
     }
     if (any) {
+      // Of those, keep the ones whose flight to the next crossing is at least half the longest
+      // any of them has (x_I moves linearly, so the time is exact): the fallback may not point
+      // inward at every near face, but it must not make a vanishing segment.
       ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+      const int m = sh.n_input;
+      double longest = 0.0;
+      const bool axis = !b.axis_index().empty();
+      auto flight = [&](int a) {
+        double best = std::numeric_limits<double>::infinity();
+        for (int i = 0; i < eta; ++i) {
+          double rate = 0.0;
+          if (axis) {
+            rate = b.axis_sign()[static_cast<std::size_t>(i)] *
+                   b.controllers[b.at(a * m + b.axis_index()[static_cast<std::size_t>(i)], lane)];
+          } else {
+            for (int j = 0; j < nI; ++j) rate += b.normals[b.at(i * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
+          }
+          if (rate > 0.0) best = std::min(best, std::max(0.0, -g[static_cast<std::size_t>(i)] / rate));
+        }
+        return best;
+      };
+      std::vector<double>& times = gather_p_;
+      times.assign(static_cast<std::size_t>(k), 0.0);
+      for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
+        times[static_cast<std::size_t>(a)] = flight(a);
+        longest = std::max(longest, times[static_cast<std::size_t>(a)]);
+      });
+      for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
+        if (!(times[static_cast<std::size_t>(a)] >= 0.5 * longest))
+          allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
+      });
       return;
     }
   }
@@ -197,7 +227,6 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
   std::fill(allowed_bits_.begin(), allowed_bits_.end(), 0);
   for (int a : *pick)
     if (a >= 0) allowed_bits_[static_cast<std::size_t>(a / 64)] |= std::uint64_t{1} << (a % 64);
-  (void)k;
 }
 
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
@@ -362,7 +391,10 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
     row.evaluating = evaluating;
     trace_->row(row);
   };
-  const double seg_reward = P.reward == RewardKind::segment_mean ? (r - b.seg_r0[L]) / T : (r - b.seg_r0[L]);
+  double seg_reward = r - b.seg_r0[L];
+  if (P.reward == RewardKind::segment_mean) seg_reward /= T;
+  else if (P.reward == RewardKind::segment_excess && b.seg_t0[L] > 0.0)
+    seg_reward -= (b.seg_r0[L] / b.seg_t0[L]) * T;
 
   if (b.phase[L] == LanePhase::evaluating) {
     const long e = ++b.eval_hits[L];

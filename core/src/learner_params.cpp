@@ -29,7 +29,9 @@ std::string_view to_string(BoundaryStep s) {
   }
   return "?";
 }
-std::string_view to_string(RewardKind r) { return r == RewardKind::segment_mean ? "mean" : "integral"; }
+std::string_view to_string(RewardKind r) {
+  return r == RewardKind::segment_mean ? "mean" : r == RewardKind::segment_integral ? "integral" : "excess";
+}
 
 ExplorationRule parse_exploration(std::string_view s) {
   if (s == "value") return ExplorationRule::value;
@@ -45,7 +47,8 @@ BoundaryStep parse_boundary_step(std::string_view s) {
 RewardKind parse_reward(std::string_view s) {
   if (s == "mean") return RewardKind::segment_mean;
   if (s == "integral") return RewardKind::segment_integral;
-  throw ValidationError("reward", "unknown reward '" + std::string(s) + "' (expected mean or integral)");
+  if (s == "excess") return RewardKind::segment_excess;
+  throw ValidationError("reward", "unknown reward '" + std::string(s) + "' (expected mean, integral or excess)");
 }
 
 namespace {

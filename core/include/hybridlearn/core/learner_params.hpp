@@ -28,6 +28,10 @@ enum class BoundaryStep : std::uint8_t {
 enum class RewardKind : std::uint8_t {
   segment_mean,      // (1/T) * integral of R over the segment: the mean rate (Brockett default)
   segment_integral,  // integral of R over the segment (the serpent: its forward progress)
+  // Semi-Markov "excess" reward: integral of R minus rho * T, with rho the lane's average rate so
+  // far (r / t at the segment's start). Maximising it maximises the long-run rate rather than
+  // progress per segment (long slow segments no longer look good).
+  segment_excess,
 };
 
 struct LearnerParams {
