@@ -73,6 +73,19 @@ TEST(Learner, IntegralRewardUsesTheSegmentIntegral) {
   EXPECT_NEAR(Q(b, 1, 2), 0.75 * 0.4, 1e-15);  // R = 0.4, Q(s', .) = 0
 }
 
+TEST(Learner, ExcessRewardSubtractsTheAverageRateTimesDuration) {
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  p.reward = RewardKind::segment_excess;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  // average rate so far 0.1 / 1 = 0.1; R = 0.4 - 0.1 * 2 = 0.2
+  EXPECT_NEAR(Q(b, 1, 2), 0.75 * 0.2, 1e-15);
+}
+
 TEST(Learner, VarianceWindowUnderVisitedPairsGetSigmaInf) {
   LearnerBatch b = one_lane(testing::square_problem());
   EXPECT_EQ(Learner::pair_variance(b, 0, 1, 2), 100.0);
