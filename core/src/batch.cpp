@@ -8,6 +8,14 @@
 
 namespace hybridlearn {
 
+void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst) {
+  const int n = static_cast<int>(lanes.size());
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < columns; ++c)
+      dst[static_cast<std::size_t>(r) * columns + c] =
+          src[static_cast<std::size_t>(r) * stride + lanes[static_cast<std::size_t>(std::min(c, n - 1))]];
+}
+
 LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const std::vector<LearnerParams>& params,
                            const std::vector<std::uint64_t>& seeds)
     : params_(params) {

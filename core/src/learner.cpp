@@ -338,12 +338,9 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
   gather_u_.resize(static_cast<std::size_t>(m) * nh);
   gather_p_.assign(static_cast<std::size_t>(std::max(1, np)) * nh, 0.0);
   gather_dx_.resize(static_cast<std::size_t>(no) * nh);
-  for (int c = 0; c < nh; ++c) {
-    const int l = lanes[static_cast<std::size_t>(c)];
-    for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nh + c] = b.x[b.at(j, l)];
-    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nh + c] = b.u[b.at(j, l)];
-    for (int j = 0; j < np; ++j) gather_p_[static_cast<std::size_t>(j) * nh + c] = b.sys_params[b.at(j, l)];
-  }
+  gather_lanes(b.x.data(), no, b.stride(), lanes, nh, gather_x_.data());
+  gather_lanes(b.u.data(), m, b.stride(), lanes, nh, gather_u_.data());
+  gather_lanes(b.sys_params.data(), np, b.stride(), lanes, nh, gather_p_.data());
   b.system().flow(nh, nh, gather_x_.data(), gather_u_.data(), np ? gather_p_.data() : nullptr, gather_dx_.data());
   rates_.swap(gather_dx_);  // process() may reuse the gather scratch at a corner
   for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates_.data() + c, static_cast<std::size_t>(nh));

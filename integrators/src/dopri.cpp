@@ -152,12 +152,9 @@ void BatchedDopriIntegrator::run(LearnerBatch& b, HitHandler& handler) {
     }
     if (live.empty()) return;
     const int nc = static_cast<int>(live.size()), C = padded_lanes(nc);
-    for (int c = 0; c < C; ++c) {
-      const int l = live[static_cast<std::size_t>(std::min(c, nc - 1))];  // pad with a real lane
-      for (int r = 0; r < n; ++r) w.cx[static_cast<std::size_t>(r) * C + c] = b.x[b.at(r, l)];
-      for (int r = 0; r < m; ++r) w.cu[static_cast<std::size_t>(r) * C + c] = b.u[b.at(r, l)];
-      for (int r = 0; r < np; ++r) w.cp[static_cast<std::size_t>(r) * C + c] = b.sys_params[b.at(r, l)];
-    }
+    gather_lanes(b.x.data(), n, S, live, C, w.cx.data());  // padded with a real lane
+    gather_lanes(b.u.data(), m, S, live, C, w.cu.data());
+    gather_lanes(b.sys_params.data(), np, S, live, C, w.cp.data());
     sys.flow(C, C, w.cx.data(), w.cu.data(), np ? w.cp.data() : nullptr, w.cdx.data());
     for (int c = 0; c < nc; ++c) {
       const int l = live[static_cast<std::size_t>(c)];

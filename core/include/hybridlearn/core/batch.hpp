@@ -9,6 +9,7 @@
 // -> Learner::on_hits (writes Q, boundaries, next controller) -> results().
 #include <cstdint>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,11 @@ struct BatchShape {
   int words() const { return (k + 63) / 64; }  // 64-bit words of one controller bitset
   bool operator==(const BatchShape&) const = default;
 };
+
+// Copies `rows` rows (each `stride` long) of the listed lanes of `src` into a compact block `dst`
+// of `columns` >= lanes.size() columns; extra columns repeat the last listed lane, so a kernel can
+// run on whole SIMD blocks. For one flow call over a subset of lanes.
+void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst);
 
 class LearnerBatch {
  public:
