@@ -31,6 +31,7 @@ add_library(hybridlearn
   core/src/boundary_set.cpp
   core/src/brockett.cpp
   core/src/controller_set.cpp
+  core/src/guards.cpp
   core/src/hybrid_system.cpp
   core/src/learner.cpp
   core/src/learner_params.cpp

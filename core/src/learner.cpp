@@ -8,24 +8,6 @@
 
 namespace hybridlearn {
 
-void lane_guards(const LearnerBatch& b, int lane, const double* x_lane_rows, std::size_t row_stride, double* g) {
-  const int nI = b.shape().n_internal, eta = b.shape().eta;
-  if (!b.axis_index().empty()) {
-    for (int i = 0; i < eta; ++i) {
-      const int j = b.axis_index()[static_cast<std::size_t>(i)];
-      g[i] = b.axis_sign()[static_cast<std::size_t>(i)] * (x_lane_rows[j * row_stride] - b.centre[b.at(j, lane)]) -
-             b.offsets[b.at(i, lane)];
-    }
-    return;
-  }
-  for (int i = 0; i < eta; ++i) {
-    double s = 0.0;
-    for (int j = 0; j < nI; ++j)
-      s += b.normals[b.at(i * nI + j, lane)] * (x_lane_rows[j * row_stride] - b.centre[b.at(j, lane)]);
-    g[i] = s - b.offsets[b.at(i, lane)];
-  }
-}
-
 namespace {
 
 // Population variance of the W values of a ring (the order of the ring does not matter).
@@ -104,6 +86,7 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
   std::vector<double>& g = guards_;
   lane_guards(b, lane, &b.x[b.at(0, lane)], S, g.data());
   const double eps = b.corner_eps[static_cast<std::size_t>(lane)];
+  const double touch = 1e-9 * eps + 1e-12;  // a guard this close to 0 means the state is on the face
   for (int i = 0; i < eta; ++i)
     if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
   allowed_bits_.resize(static_cast<std::size_t>(words));
@@ -124,7 +107,6 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
     }
     if (any) return;
     // Tier 2 with bitsets (see below): inward at every face the state touches.
-    const double touch = 1e-9 * eps + 1e-12;
     any = 0;
     for (int w = 0; w < words; ++w) {
       std::uint64_t m = b.valid_bits[b.at(s * words + w, lane)];
@@ -140,21 +122,7 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
       const int m = sh.n_input;
       double longest = 0.0;
-      const bool axis = !b.axis_index().empty();
-      auto flight = [&](int a) {
-        double best = std::numeric_limits<double>::infinity();
-        for (int i = 0; i < eta; ++i) {
-          double rate = 0.0;
-          if (axis) {
-            rate = b.axis_sign()[static_cast<std::size_t>(i)] *
-                   b.controllers[b.at(a * m + b.axis_index()[static_cast<std::size_t>(i)], lane)];
-          } else {
-            for (int j = 0; j < nI; ++j) rate += b.normals[b.at(i * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
-          }
-          if (rate > 0.0) best = std::min(best, std::max(0.0, -g[static_cast<std::size_t>(i)] / rate));
-        }
-        return best;
-      };
+      auto flight = [&](int a) { return first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], S).tau; };
       std::vector<double>& times = gather_p_;
       times.assign(static_cast<std::size_t>(k), 0.0);
       for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
@@ -194,7 +162,6 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
   // Tier 1: inward at every face within corner_eps. Tier 2 (a counted fallback): inward at every
   // face the state actually touches (guard within rounding of 0), so the segment cannot have zero
   // length. Tier 3: the controller that points most inward at the worst touched face.
-  const double touch = 1e-9 * eps + 1e-12;
   std::vector<int> tier1, tier2;
   int best = -1;
   double best_margin = -std::numeric_limits<double>::infinity();

@@ -11,44 +11,8 @@
 
 namespace hybridlearn {
 
-Crossing exact_crossing(const LearnerBatch& b, int l) {
-  const int nI = b.shape().n_internal, eta = b.shape().eta;
-  double best = std::numeric_limits<double>::infinity();
-  int which = -1;
-  if (!b.axis_index().empty()) {  // d_i = +-e_j: O(eta)
-    for (int i = 0; i < eta; ++i) {
-      const int j = b.axis_index()[static_cast<std::size_t>(i)];
-      const double sg = b.axis_sign()[static_cast<std::size_t>(i)];
-      const double rate = sg * b.u[b.at(j, l)];
-      if (rate <= 0.0) continue;
-      const double g = sg * (b.x[b.at(j, l)] - b.centre[b.at(j, l)]) - b.offsets[b.at(i, l)];
-      const double ti = std::max(0.0, -g / rate);
-      if (ti < best) {
-        best = ti;
-        which = i;
-      }
-    }
-    return {best, which};
-  }
-  for (int i = 0; i < eta; ++i) {
-    double rate = 0.0, g = 0.0;
-    for (int j = 0; j < nI; ++j) {
-      const double d = b.normals[b.at(i * nI + j, l)];
-      rate += d * b.u[b.at(j, l)];
-      g += d * (b.x[b.at(j, l)] - b.centre[b.at(j, l)]);
-    }
-    if (rate <= 0.0) continue;
-    const double ti = std::max(0.0, -(g - b.offsets[b.at(i, l)]) / rate);
-    if (ti < best) {
-      best = ti;
-      which = i;
-    }
-  }
-  return {best, which};
-}
-
 bool crossing_or_fail(LearnerBatch& b, int l, Crossing& c) {
-  c = exact_crossing(b, l);
+  c = first_crossing(b, l, &b.u[b.at(0, l)], static_cast<std::size_t>(b.stride()));
   if (c.boundary < 0) {
     b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
                        " moves away from or along every boundary: no crossing ahead");

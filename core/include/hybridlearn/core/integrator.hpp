@@ -37,4 +37,13 @@ class SegmentIntegrator {
 // Guard values g_i = d_i.(x_I - centre) - h_i of one lane (eta values into g).
 void lane_guards(const LearnerBatch& b, int lane, const double* x_lane_rows, std::size_t row_stride, double* g);
 
+// First boundary crossing of lane `lane` from its current x under the constant input u (rows
+// u[j * u_stride]), for f_I = u, where x_I moves linearly: time to it and the boundary (0-based),
+// or boundary -1 when none lies ahead.
+struct Crossing {
+  double tau;
+  int boundary;
+};
+Crossing first_crossing(const LearnerBatch& b, int lane, const double* u, std::size_t u_stride);
+
 }  // namespace hybridlearn

@@ -28,14 +28,7 @@ class BatchedDopriIntegrator final : public SegmentIntegrator {
   DopriOptions options_;
 };
 
-// First crossing of lane `lane` under its current u from its current x: time to the crossing and
-// the boundary (0-based), or -1 when no boundary lies ahead. Needs f_I = u.
-struct Crossing {
-  double tau;
-  int boundary;
-};
-Crossing exact_crossing(const LearnerBatch& b, int lane);
-// exact_crossing, or marks the lane failed (no crossing ahead, or beyond max_segment_time) and
+// first_crossing (core/integrator.hpp) under the lane's current u, or marks the lane failed (no crossing ahead, or beyond max_segment_time) and
 // returns false.
 bool crossing_or_fail(LearnerBatch& b, int lane, Crossing& out);
 
