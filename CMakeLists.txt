@@ -22,9 +22,15 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(SUNDIALS 6.4 REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(TBB REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 
 add_library(hybridlearn_warnings INTERFACE)
 target_compile_options(hybridlearn_warnings INTERFACE -Wall -Wextra -Wpedantic)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # GCC 12 false positive on "literal" + std::string at -O2 (GCC bug 105329).
+  target_compile_options(hybridlearn_warnings INTERFACE -Wno-restrict)
+endif()
 
 add_library(hybridlearn
   core/src/batch.cpp
@@ -38,6 +44,10 @@ add_library(hybridlearn
   core/src/polytope.cpp
   core/src/problem.cpp
   core/src/serpent.cpp
+  core/src/sweep_config.cpp
+  core/src/sweep_results.cpp
+  core/src/sweep_runner.cpp
+  core/src/trace_csv.cpp
   core/src/trainer.cpp
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
@@ -56,7 +66,15 @@ target_include_directories(hybridlearn PUBLIC
 target_link_libraries(hybridlearn
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
-          TBB::tbb hybridlearn_warnings)
+          TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json hybridlearn_warnings)
+# Recorded in a sweep's manifest.json (the commit at configure time).
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
+                OUTPUT_VARIABLE HYBRIDLEARN_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT HYBRIDLEARN_GIT_COMMIT)
+  set(HYBRIDLEARN_GIT_COMMIT unknown)
+endif()
+set_source_files_properties(core/src/sweep_runner.cpp PROPERTIES COMPILE_DEFINITIONS
+  "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
 # -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
 # -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
 #   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
@@ -64,9 +82,17 @@ target_link_libraries(hybridlearn
 # -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
 target_compile_options(hybridlearn PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
 
-add_executable(hybridlearn_cli cli/main.cpp cli/simulate.cpp cli/trace_csv.cpp)
+add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/simulate.cpp cli/sweep.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
+# mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).
+find_package(MPI COMPONENTS C QUIET)
+option(HYBRIDLEARN_MPI "Let 'hybridlearn sweep' farm learners over MPI ranks" ${MPI_C_FOUND})
+if(HYBRIDLEARN_MPI)
+  find_package(MPI REQUIRED COMPONENTS C)
+  target_link_libraries(hybridlearn_cli PRIVATE MPI::MPI_C)
+  target_compile_definitions(hybridlearn_cli PRIVATE HYBRIDLEARN_HAVE_MPI)
+endif()
 
 add_executable(train_brockett_batch examples/train_brockett_batch.cpp)
 set_target_properties(train_brockett_batch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)

@@ -17,8 +17,10 @@
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/serpent.hpp"
+#include "mpi_sweep.hpp"
 #include "simulate.hpp"
-#include "trace_csv.hpp"
+#include "sweep.hpp"
+#include "hybridlearn/core/trace_csv.hpp"
 
 namespace hl = hybridlearn;
 
@@ -129,8 +131,8 @@ int run_train(TrainOptions o) {
   po.threads = o.threads;
   po.chunk_lanes = o.batch;
   const hl::IntegratorFactory factory = make_factory(o.integrator, o.rtol, o.atol);
-  std::unique_ptr<hl::cli::CsvTrace> trace;
-  if (!o.trace.empty()) trace = std::make_unique<hl::cli::CsvTrace>(o.trace, 0);
+  std::unique_ptr<hl::CsvTrace> trace;
+  if (!o.trace.empty()) trace = std::make_unique<hl::CsvTrace>(o.trace, 0);
 
   const auto t0 = std::chrono::steady_clock::now();
   const std::vector<hl::LaneResult> results = hl::train_parallel(src, factory, po, trace.get());
@@ -235,6 +237,13 @@ int main(int argc, char** argv) {
   hl::cli::SimulateOptions so;
   auto* sim = app.add_subcommand("simulate", "Replay a controller sequence on a system and print the state at each boundary hit");
   hl::cli::add_simulate_options(*sim, so);
+  hl::cli::SweepCliOptions swo;
+  auto* sweep = app.add_subcommand("sweep", "Run a TOML-defined sweep of learners into a results directory (docs/sweeps.md)");
+  hl::cli::add_sweep_options(*sweep, swo);
+  hl::cli::MergeCliOptions mo;
+  auto* merge = app.add_subcommand("merge", "Join the shard directories of one sweep into one results.csv");
+  hl::cli::add_merge_options(*merge, mo);
+  for (int i = 0; i < argc; ++i) swo.command_line += (i ? " " : "") + std::string(argv[i]);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -243,6 +252,8 @@ int main(int argc, char** argv) {
   try {
     if (*train) return run_train(o);
     if (*sim) return hl::cli::run_simulate(so);
+    if (*sweep) return hl::cli::run_sweep_command(swo);
+    if (*merge) return hl::cli::run_merge_command(mo);
   } catch (const hl::Error& e) {
     std::fprintf(stderr, "hybridlearn: error: %s\n", e.what());
     return 2;

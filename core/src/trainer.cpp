@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <mutex>
 
 #include <tbb/blocked_range.h>
@@ -12,6 +13,23 @@
 #include "hybridlearn/core/error.hpp"
 
 namespace hybridlearn {
+namespace {
+
+// Routes a batch's trace rows to one sink per lane (lane i of the chunk = learner lo + i).
+struct ChunkTrace final : TraceSink {
+  std::vector<TraceSink*> sinks;
+  bool wants(int lane) const override {
+    return lane < static_cast<int>(sinks.size()) && sinks[static_cast<std::size_t>(lane)] &&
+           sinks[static_cast<std::size_t>(lane)]->wants(0);
+  }
+  void row(const TraceRow& r) override {
+    TraceRow local = r;
+    local.lane = 0;
+    sinks[static_cast<std::size_t>(r.lane)]->row(local);
+  }
+};
+
+}  // namespace
 
 std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
                                        const ParallelOptions& opt, TraceSink* trace) {
@@ -20,14 +38,24 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
   if (opt.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
   std::vector<LaneResult> results(static_cast<std::size_t>(src.count));
   const int C = opt.chunk_lanes;
-  const int chunks = (src.count + C - 1) / C;
+  // Chunk boundaries: every C learners, and wherever the group changes.
+  std::vector<int> starts;
+  for (int i = 0, begin = 0; i < src.count; ++i) {
+    if (i == 0 || i - begin == C || (src.group && src.group(i) != src.group(i - 1))) {
+      starts.push_back(i);
+      begin = i;
+    }
+  }
+  starts.push_back(src.count);
+  const int chunks = static_cast<int>(starts.size()) - 1;
   tbb::enumerable_thread_specific<std::unique_ptr<SegmentIntegrator>> integrators(
       [&] { return make_integrator(); });
   std::mutex progress_mutex;
   int done = 0;
   long hits = 0;
   auto run_chunk = [&](int c) {
-    const int lo = c * C, hi = std::min(src.count, lo + C);
+    if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
+    const int lo = starts[static_cast<std::size_t>(c)], hi = starts[static_cast<std::size_t>(c) + 1];
     std::vector<LearningProblem> probs;
     std::vector<LearnerParams> params;
     std::vector<std::uint64_t> seeds;
@@ -52,17 +80,29 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
       }
     }();
     auto& integ = integrators.local();
-    train(batch, *integ, c == 0 ? trace : nullptr);
+    ChunkTrace chunk_trace;
+    TraceSink* sink = c == 0 ? trace : nullptr;
+    if (opt.trace_for) {
+      for (int i = lo; i < hi; ++i) chunk_trace.sinks.push_back(opt.trace_for(i));
+      sink = &chunk_trace;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    train(batch, *integ, sink);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     long h = 0;
     for (int i = lo; i < hi; ++i) {
-      results[static_cast<std::size_t>(i)] = std::move(batch.results[static_cast<std::size_t>(i - lo)]);
-      h += results[static_cast<std::size_t>(i)].learning_hits;
+      LaneResult& r = results[static_cast<std::size_t>(i)];
+      r = std::move(batch.results[static_cast<std::size_t>(i - lo)]);
+      r.finished = true;
+      r.wall_time = wall;
+      h += r.learning_hits;
     }
-    if (opt.progress) {
+    if (opt.progress || opt.on_chunk) {
       std::lock_guard<std::mutex> lock(progress_mutex);
       done += hi - lo;
       hits += h;
-      opt.progress(done, src.count, hits);
+      if (opt.on_chunk) opt.on_chunk(lo, hi, results.data() + lo);
+      if (opt.progress) opt.progress(done, src.count, hits);
     }
   };
   tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);

@@ -11,6 +11,13 @@
 namespace hybridlearn {
 namespace {
 
+ParallelOptions opts(int threads, int lanes) {
+  ParallelOptions o;
+  o.threads = threads;
+  o.chunk_lanes = lanes;
+  return o;
+}
+
 LearnerSource brockett_source(int n, LearnerParams p = {}) {
   BrockettSetup setup;
   LearnerSource s;
@@ -57,7 +64,10 @@ void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>
 TEST(TrainParallel, SameResultsForAnyThreadCountAndChunking) {
   const LearnerSource src = brockett_source(37);
   const IntegratorFactory f = [] { return std::make_unique<AnalyticIntegrator>(); };
-  ParallelOptions one{1, 64, {}}, two{2, 7, {}}, tiny{2, 1, {}};
+  ParallelOptions one, two, tiny;
+  one.threads = 1, one.chunk_lanes = 64;
+  two.threads = 2, two.chunk_lanes = 7;
+  tiny.threads = 2, tiny.chunk_lanes = 1;
   const auto r1 = train_parallel(src, f, one), r2 = train_parallel(src, f, two), r3 = train_parallel(src, f, tiny);
   expect_same(r1, r2);
   expect_same(r1, r3);
@@ -67,9 +77,9 @@ TEST(TrainParallel, SameResultsForAnyThreadCountAndChunking) {
 TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
   const LearnerSource src = serpent_source(9, 3);
   const IntegratorFactory f = [] { return std::make_unique<BatchedDopriIntegrator>(); };
-  const auto r1 = train_parallel(src, f, ParallelOptions{1, 9, {}});
-  const auto r2 = train_parallel(src, f, ParallelOptions{2, 4, {}});
-  const auto r3 = train_parallel(src, f, ParallelOptions{2, 1, {}});
+  const auto r1 = train_parallel(src, f, opts(1, 9));
+  const auto r2 = train_parallel(src, f, opts(2, 4));
+  const auto r3 = train_parallel(src, f, opts(2, 1));
   expect_same(r1, r2);
   expect_same(r1, r3);
   for (const auto& r : r1) EXPECT_FALSE(r.failed) << r.failure;
@@ -78,11 +88,12 @@ TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
 TEST(TrainParallel, ProgressReportsEveryLearner) {
   const LearnerSource src = brockett_source(10);
   int last = 0;
-  ParallelOptions o{2, 3, [&](int done, int total, long) {
-                      EXPECT_EQ(total, 10);
-                      EXPECT_GT(done, last);
-                      last = done;
-                    }};
+  ParallelOptions o = opts(2, 3);
+  o.progress = [&](int done, int total, long) {
+    EXPECT_EQ(total, 10);
+    EXPECT_GT(done, last);
+    last = done;
+  };
   train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, o);
   EXPECT_EQ(last, 10);
 }
@@ -93,7 +104,7 @@ TEST(TrainParallel, BadLearnerIsNamedByItsGlobalIndex) {
   bad.gamma = 1.5;
   src.params = [bad](int i) { return i == 13 ? bad : LearnerParams{}; };
   try {
-    train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, ParallelOptions{2, 4, {}});
+    train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, opts(2, 4));
     FAIL();
   } catch (const ValidationError& e) {
     EXPECT_EQ(e.culprit(), "learner 14: gamma");

@@ -35,6 +35,8 @@ struct LaneResult {
   long rhs_evals = 0;
   long corner_fallbacks = 0;   // hits where no valid controller pointed inward at every nearby face
   bool failed = false;
+  bool finished = false;
+  double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)       // set by train_parallel when the learner ran (false: cancelled before it started)
   std::string failure;         // why the lane failed (empty when it did not)
 };
 

@@ -4,6 +4,7 @@
 // per-worker integrator, and writes its results into preallocated slots by learner index. A
 // learner's numbers depend only on its own problem, parameters and seed, so results are
 // bit-identical whatever the chunk size or thread count.
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -21,6 +22,9 @@ struct LearnerSource {
   std::function<LearningProblem(int)> problem;
   std::function<LearnerParams(int)> params;
   std::function<std::uint64_t(int)> seed;
+  // Optional: learners of different groups never share a batch (a batch needs one shape, so a
+  // sweep over e.g. the serpent's link count puts each shape in its own group). Null: one group.
+  std::function<int(int)> group;
 };
 
 using IntegratorFactory = std::function<std::unique_ptr<SegmentIntegrator>()>;
@@ -30,6 +34,14 @@ struct ParallelOptions {
   int chunk_lanes = 8;    // lanes per LearnerBatch (one SIMD block; docs/performance.md)
   // Called after each chunk (from a worker thread, serialised): learners finished so far.
   std::function<void(int done, int total, long hits)> progress;
+  // Called after each chunk (serialised, before `progress`) with the chunk's learners [lo, hi)
+  // and their results, so a caller can write them out as they finish.
+  std::function<void(int lo, int hi, const LaneResult* results)> on_chunk;
+  // Optional per-learner traces: a sink for learner i, or null. Overrides `trace` when set.
+  std::function<TraceSink*(int learner)> trace_for;
+  // Set (e.g. from a SIGINT handler) to start no further chunks; chunks already running finish
+  // and are reported. Learners never started keep a default LaneResult with `finished` false.
+  const std::atomic<bool>* cancel = nullptr;
 };
 
 // Trains every learner of `source`; result i belongs to learner i. `trace` (optional) sees the

@@ -5,12 +5,12 @@
 
 #include "hybridlearn/core/learner.hpp"
 
-namespace hybridlearn::cli {
+namespace hybridlearn {
 
 class CsvTrace final : public TraceSink {
  public:
-  // Opens `path` for writing; throws ValidationError("--trace", ...) when it cannot.
-  CsvTrace(const std::string& path, int lane);
+  // Opens `path` for writing; throws ValidationError(culprit, ...) when it cannot.
+  CsvTrace(const std::string& path, int lane, const std::string& culprit = "--trace");
   ~CsvTrace() override;
   CsvTrace(const CsvTrace&) = delete;
   CsvTrace& operator=(const CsvTrace&) = delete;
@@ -25,4 +25,4 @@ class CsvTrace final : public TraceSink {
   bool header_ = false;
 };
 
-}  // namespace hybridlearn::cli
+}  // namespace hybridlearn

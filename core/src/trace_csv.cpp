@@ -1,15 +1,15 @@
-#include "trace_csv.hpp"
+#include "hybridlearn/core/trace_csv.hpp"
 
 #include <cerrno>
 #include <cstring>
 
 #include "hybridlearn/core/error.hpp"
 
-namespace hybridlearn::cli {
+namespace hybridlearn {
 
-CsvTrace::CsvTrace(const std::string& path, int lane) : path_(path), lane_(lane) {
+CsvTrace::CsvTrace(const std::string& path, int lane, const std::string& culprit) : path_(path), lane_(lane) {
   f_ = std::fopen(path.c_str(), "w");
-  if (!f_) throw ValidationError("--trace", "cannot write '" + path + "': " + std::strerror(errno));
+  if (!f_) throw ValidationError(culprit, "cannot write '" + path + "': " + std::strerror(errno));
 }
 
 CsvTrace::~CsvTrace() {
@@ -35,7 +35,7 @@ void CsvTrace::close() {
   const bool bad = std::ferror(f_) != 0;
   const int rc = std::fclose(f_);
   f_ = nullptr;
-  if (bad || rc != 0) throw Error("--trace: writing '" + path_ + "' failed");
+  if (bad || rc != 0) throw Error("trace: writing '" + path_ + "' failed");
 }
 
-}  // namespace hybridlearn::cli
+}  // namespace hybridlearn

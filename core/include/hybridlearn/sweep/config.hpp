@@ -1,0 +1,98 @@
+#pragma once
+// A sweep: a TOML file naming a system, the learner's mode and hyper-parameters, the integrator,
+// grids over any of them and a number of trials, expanded into a flat, indexed list of learners.
+//
+//   name = "table1"          seed = 1          trials = 100
+//   [system]      name = "brockett"   boundaries = 4   controllers = 32
+//   [learner]     mode = "value"      alpha = 0.75 ...
+//   [integrator]  name = "analytic"   (rtol, atol)
+//   [output]      traces = [0, 1]     wall_time = true
+//   [grid]        "learner.mode" = ["value", "literal"]
+//                 shape = [{"system.boundaries" = 4, "system.controllers" = 32},
+//                          {"system.boundaries" = 8, "system.controllers" = 64}]
+//
+// The grid is the Cartesian product of its axes in file order (the first axis varies slowest); an
+// axis is either a key path with a list of values, or a label with a list of inline tables of
+// key paths (values that change together). Learner index = point * trials + trial. Every key is
+// checked: unknown keys, wrong types and out-of-range values throw ConfigError naming
+// "FILE:LINE: key". docs/sweeps.md documents every key.
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/hybrid_system.hpp"
+#include "hybridlearn/core/learner_params.hpp"
+#include "hybridlearn/core/problem.hpp"
+
+namespace hybridlearn {
+
+// culprit() is "FILE:LINE: key" (or "FILE: key" for a key that was not written in the file).
+class ConfigError : public ValidationError {
+ public:
+  using ValidationError::ValidationError;
+};
+
+using ConfigValue = std::variant<std::int64_t, double, bool, std::string>;
+std::string to_string(const ConfigValue& v);  // canonical text: integers, %.17g doubles, true/false, raw strings
+
+struct Setting {
+  ConfigValue value;
+  int line = 0;  // where it was written (a grid entry's line for grid values); 0: not in the file
+};
+// "section.key" -> setting, for the sections system, learner and integrator.
+using Settings = std::map<std::string, Setting>;
+
+struct IntegratorSpec {
+  std::string name;        // analytic, dopri or cvode
+  double rtol = 0, atol = 0;  // 0: the integrator's default
+};
+
+// One grid point, resolved: everything needed to build its learners.
+struct SweepPoint {
+  Settings settings;                         // base keys with the point's grid values applied
+  std::vector<std::string> coords;           // values of SweepConfig::coord_names at this point
+  std::shared_ptr<const HybridSystem> system;
+  std::function<LearningProblem(std::uint64_t seed)> make_problem;  // thread-safe
+  LearnerParams params;
+  IntegratorSpec integrator;
+  std::string shape_key;  // learners of points with equal keys may share a batch
+};
+
+enum class SeedScheme : std::uint8_t {
+  per_trial,    // seed = derive_seed(seed, trial): every grid point sees the same trials (paired comparisons)
+  per_learner,  // seed = derive_seed(seed, learner index): independent trials everywhere
+};
+
+struct SweepConfig {
+  std::string file;        // the path it was read from (for messages)
+  std::string name;
+  std::uint64_t seed = 1;
+  int trials = 1;
+  SeedScheme seeds = SeedScheme::per_trial;
+  int batch = 8;           // learners per structure-of-arrays batch
+  std::vector<int> traces;  // learner indices whose per-hit trace is written
+  bool wall_time = true;    // write the wall_s column (off: results.csv is bit-identical run to run)
+  std::vector<std::string> coord_names;  // one results column per grid key path
+  std::vector<SweepPoint> points;
+  std::string canonical_json;  // the parsed configuration (everything that affects results)
+  std::string config_hash;     // 16 hex digits of a 64-bit FNV-1a hash of canonical_json
+
+  int learner_count() const { return static_cast<int>(points.size()) * trials; }
+  int point_of(int learner) const { return learner / trials; }
+  int trial_of(int learner) const { return learner % trials; }
+  std::uint64_t seed_of(int learner) const;
+};
+
+// Parses and fully validates (every point's problem is built once for its first trial).
+SweepConfig parse_sweep_config(const std::string& path);
+// The same from text; `file` names it in messages.
+SweepConfig parse_sweep_config_text(const std::string& text, const std::string& file);
+
+std::string fnv1a_hex(const std::string& bytes);
+
+}  // namespace hybridlearn

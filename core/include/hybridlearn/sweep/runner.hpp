@@ -1,0 +1,112 @@
+#pragma once
+// Runs a parsed sweep (sweep/config.hpp) on the batch trainer and writes its directory:
+//   results.csv    one row per finished learner, sorted by index (sweep/results.hpp)
+//   manifest.json  the parsed config, version, git commit, machine, threads, times, totals
+//   traces/learner-<i>.csv  per-hit traces of the learners named in [output] traces
+// Both files are replaced atomically (temp file + rename) at most every flush_interval_s while
+// learners finish, and at the end, so a crash loses at most that much finished work and never
+// leaves a torn row. --resume reads results.csv back, checks it belongs to the same configuration
+// (config hash, shard) and runs only the learners missing from it; since a learner's row depends
+// only on the config and its index, a resumed sweep's file is byte-identical to an uninterrupted
+// one (with [output] wall_time = false; otherwise the wall_s column differs).
+//
+// Shards: shard I of N runs the learners whose index = I (mod N) and writes into
+// OUT/shard-I-of-N/; merge_sweeps() joins complete shards into one directory.
+#include <atomic>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/sweep/config.hpp"
+
+namespace hybridlearn {
+
+struct ShardSpec {
+  int index = 0;  // I, 0-based
+  int count = 1;  // N
+};
+// Parses "I/N" (0 <= I < N); throws ValidationError(culprit, ...).
+ShardSpec parse_shard(const std::string& text, const std::string& culprit);
+
+struct SweepProgress {
+  int done = 0;        // learners finished in this shard (resumed ones included)
+  int total = 0;       // learners in this shard
+  int resumed = 0;     // of `done`, read back from an earlier run
+  long updates = 0;    // learning updates run by this process so far
+  double elapsed_s = 0;
+};
+
+struct SweepOptions {
+  std::string out_dir = "sweep-out";
+  ShardSpec shard;
+  int threads = 0;     // 0: all hardware threads
+  int batch = 0;       // learners per batch; 0: the config's
+  bool resume = false;
+  double flush_interval_s = 1.0;
+  const std::atomic<bool>* cancel = nullptr;  // set to stop after the running batches
+  std::function<void(const SweepProgress&)> progress;
+  std::string command_line;  // recorded in manifest.json
+  int mpi_ranks = 0;         // recorded in manifest.json (0: not under MPI)
+};
+
+struct SweepSummary {
+  std::string dir;     // where results.csv was written
+  int total = 0;       // learners in this shard
+  int resumed = 0;     // rows read back with --resume
+  int ran = 0;         // learners run by this call
+  int failed = 0, converged = 0;  // over every row in the file
+  long updates = 0;    // learning updates run by this call
+  double wall_s = 0;
+  bool cancelled = false;
+};
+
+SweepSummary run_sweep(const SweepConfig& config, const SweepOptions& options);
+
+// ---- pieces, for front ends that distribute learners themselves (MPI) ---------------------------
+
+std::vector<int> shard_learners(const SweepConfig& config, ShardSpec shard);
+IntegratorFactory make_integrator_factory(const IntegratorSpec& spec);
+
+// Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
+using RowCallback = std::function<void(int learner, const std::string& row, const LaneResult& result)>;
+void run_learners(const SweepConfig& config, const std::vector<int>& learners, int threads, int batch,
+                  const std::string& trace_dir, const std::atomic<bool>* cancel, const RowCallback& on_row);
+
+// Owns one sweep directory: results.csv rows (resumed and new) and manifest.json.
+class SweepWriter {
+ public:
+  // Creates the directory; with resume, reads and checks what is there; without, refuses to
+  // overwrite an existing results.csv.
+  SweepWriter(const SweepConfig& config, const SweepOptions& options, const std::string& dir, int total);
+  bool has(int learner) const { return rows_.count(learner) > 0; }
+  int resumed() const { return resumed_; }
+  int rows() const { return static_cast<int>(rows_.size()); }
+  void add(int learner, const std::string& row, const LaneResult& r);
+  void flush_if_due();          // writes when flush_interval_s has passed since the last write
+  void flush(const char* status);  // "running", "complete" or "interrupted"
+  std::string results_path() const { return dir_ + "/results.csv"; }
+  int failed() const { return failed_; }
+  int converged() const { return converged_; }
+  long updates = 0;
+
+ private:
+  const SweepConfig& config_;
+  const SweepOptions& options_;
+  std::string dir_, header_, started_;
+  int total_, resumed_ = 0, failed_ = 0, converged_ = 0;
+  std::map<int, std::string> rows_;
+  double last_flush_ = 0;
+};
+
+// Joins shard directories (each holding results.csv + manifest.json of the same config hash and
+// shard count, together covering every learner exactly once) into out_dir. A directory given
+// that holds shard-*-of-* subdirectories stands for all of them. Throws ValidationError naming the
+// shard that does not fit (other config, other N, duplicate or missing learners).
+struct MergeSummary {
+  int shards = 0, learners = 0;
+  std::string results_path;
+};
+MergeSummary merge_sweeps(const std::vector<std::string>& dirs, const std::string& out_dir);
+
+}  // namespace hybridlearn
