@@ -86,11 +86,12 @@ add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/simulate.cpp c
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).
-find_package(MPI COMPONENTS C QUIET)
-option(HYBRIDLEARN_MPI "Let 'hybridlearn sweep' farm learners over MPI ranks" ${MPI_C_FOUND})
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
+find_package(MPI COMPONENTS CXX QUIET)
+option(HYBRIDLEARN_MPI "Let 'hybridlearn sweep' farm learners over MPI ranks" ${MPI_CXX_FOUND})
 if(HYBRIDLEARN_MPI)
-  find_package(MPI REQUIRED COMPONENTS C)
-  target_link_libraries(hybridlearn_cli PRIVATE MPI::MPI_C)
+  find_package(MPI REQUIRED COMPONENTS CXX)
+  target_link_libraries(hybridlearn_cli PRIVATE MPI::MPI_CXX)
   target_compile_definitions(hybridlearn_cli PRIVATE HYBRIDLEARN_HAVE_MPI)
 endif()
 

@@ -16,6 +16,9 @@ add_executable(hybridlearn_tests
   core/serpent_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
+  sweep/config_test.cpp
+  sweep/results_test.cpp
+  sweep/runner_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
@@ -53,3 +56,27 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad_cell.csv "u1,u2\n1,x\n")
 cli_fails(controls_bad_cell "bad_cell.csv:2 column 2: 'x' is not a number" simulate --links 2 --controls ${CMAKE_CURRENT_BINARY_DIR}/bad_cell.csv)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/gait.csv "u1,u2\n1,0.5\n-1,-0.5\n1,0.5\n")
 cli_test(simulate_rows "seg,t,x,y,x_dot,y_dot\n-1,0,0,0,0,0\n0,[0-9.e+-]+,[^\n]*\n1,[^\n]*\n2," simulate --links 2 --controls ${CMAKE_CURRENT_BINARY_DIR}/gait.csv)
+
+# Sweeps: the CLI end to end (library-level tests are in sweep/*_test.cpp).
+cli_test(sweep_smoke "smoke: 12 learners \\(0 resumed, 12 run\\)" sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml
+         --out ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke --quiet)
+set_tests_properties(cli.sweep_smoke PROPERTIES FIXTURES_SETUP sweep_smoke_dir)
+add_test(NAME cli.sweep_smoke.cleanup COMMAND ${CMAKE_COMMAND} -E rm -rf ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke)
+set_tests_properties(cli.sweep_smoke.cleanup PROPERTIES FIXTURES_SETUP sweep_smoke_clean)
+set_tests_properties(cli.sweep_smoke PROPERTIES FIXTURES_REQUIRED sweep_smoke_clean)
+cli_fails(sweep_exists "already exists \\(add --resume" sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml
+          --out ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke --quiet)
+set_tests_properties(cli.sweep_exists cli.sweep_exists.exit PROPERTIES FIXTURES_REQUIRED sweep_smoke_dir)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/typo.toml "[system]\nname = \"brockett\"\n[learner]\nalhpa = 0.5\n")
+cli_fails(sweep_typo "typo.toml:4: learner.alhpa: unknown key" sweep ${CMAKE_CURRENT_BINARY_DIR}/typo.toml --out ${CMAKE_CURRENT_BINARY_DIR}/typo)
+cli_fails(sweep_bad_shard "--shard: expected 0 <= I < N, got '3/3'" sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml --shard 3/3)
+cli_fails(merge_missing "cannot read" merge ${CMAKE_CURRENT_BINARY_DIR}/no_such_sweep)
+add_test(NAME sweep.determinism COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.sh ${HL}
+         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_determinism)
+add_test(NAME sweep.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill_resume.sh ${HL}
+         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_kill)
+set_tests_properties(sweep.kill_resume PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+if(HYBRIDLEARN_MPI)
+  add_test(NAME sweep.mpi_two_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_sweep.sh ${HL}
+           ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)
+endif()

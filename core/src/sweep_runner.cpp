@@ -261,10 +261,6 @@ void SweepWriter::flush_if_due() {
 }
 
 void SweepWriter::flush(const char* status) {
-  std::string out = header_ + "\n";
-  for (const auto& [i, row] : rows_) out += row;
-  write_file_atomic(results_path(), out);
-
   nlohmann::json m;
   m["tool"] = "hybridlearn";
   m["version"] = HYBRIDLEARN_VERSION;
@@ -286,7 +282,11 @@ void SweepWriter::flush(const char* status) {
   m["status"] = status;
   m["totals"] = {{"done", rows_.size()}, {"resumed", resumed_}, {"failed", failed_}, {"converged", converged_},
                  {"updates_this_run", updates}};
+  // The manifest first: a results.csv never exists without the manifest that says whose it is.
   write_file_atomic(dir_ + "/manifest.json", m.dump(2) + "\n");
+  std::string out = header_ + "\n";
+  for (const auto& [i, row] : rows_) out += row;
+  write_file_atomic(results_path(), out);
   last_flush_ = now_s();
 }
 

@@ -1,0 +1,227 @@
+// Running sweeps: rows equal the batch trainer's own results, and resuming, sharding + merging,
+// thread counts and batch sizes all give byte-identical results.csv files.
+#include "hybridlearn/sweep/runner.hpp"
+
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/integrators/analytic.hpp"
+#include "hybridlearn/sweep/results.hpp"
+#include "hybridlearn/systems/brockett.hpp"
+
+namespace hybridlearn {
+namespace {
+namespace fs = std::filesystem;
+
+const char* kConfig = R"(name = "runner-test"
+seed = 11
+trials = 5
+[system]
+name = "brockett"
+[learner]
+max_hits = 3000
+post_convergence_hits = 300
+eval_hits = 300
+[output]
+wall_time = false
+[grid]
+"learner.mode" = ["value", "literal"]
+"system.boundaries" = [4, 6]
+)";
+
+std::string fresh_dir(const std::string& name) {
+  const std::string d = testing::TempDir() + "sweep_" + name;
+  fs::remove_all(d);
+  return d;
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+SweepSummary run(const SweepConfig& c, const std::string& dir, int threads = 2, int batch = 0, bool resume = false,
+                 ShardSpec shard = {}, const std::atomic<bool>* cancel = nullptr,
+                 std::function<void(const SweepProgress&)> progress = {}) {
+  SweepOptions o;
+  o.out_dir = dir;
+  o.threads = threads;
+  o.batch = batch;
+  o.resume = resume;
+  o.shard = shard;
+  o.cancel = cancel;
+  o.progress = std::move(progress);
+  return run_sweep(c, o);
+}
+
+class SweepRunner : public testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    config_ = new SweepConfig(parse_sweep_config_text(kConfig, "runner.toml"));
+    reference_dir_ = new std::string(fresh_dir("reference"));
+    const SweepSummary s = run(*config_, *reference_dir_, 1, 1);
+    ASSERT_EQ(s.total, 20);
+    ASSERT_EQ(s.ran, 20);
+    reference_ = new std::string(slurp(*reference_dir_ + "/results.csv"));
+  }
+  static void TearDownTestSuite() {
+    delete config_;
+    delete reference_dir_;
+    delete reference_;
+  }
+  static SweepConfig* config_;
+  static std::string* reference_dir_;
+  static std::string* reference_;
+};
+SweepConfig* SweepRunner::config_ = nullptr;
+std::string* SweepRunner::reference_dir_ = nullptr;
+std::string* SweepRunner::reference_ = nullptr;
+
+TEST_F(SweepRunner, RowsAreTheBatchTrainersResults) {
+  // Point 0 = value mode, eta 4: the same learners `hybridlearn train --trials 5 --seed 11` runs.
+  const ResultsTable t = read_results(*reference_dir_ + "/results.csv", "", 20, false);
+  auto sys = std::make_shared<const BrockettSystem>();
+  LearnerSource src;
+  src.count = 5;
+  src.problem = [&](int i) { return make_brockett_problem(BrockettSetup{}, derive_seed(11, i), sys); };
+  src.params = [&](int) { return config_->points[0].params; };
+  src.seed = [](int i) { return derive_seed(11, i); };
+  const auto direct = train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, ParallelOptions{});
+  for (int i = 0; i < 5; ++i) {
+    const std::string& row = t.rows.at(i);
+    const auto f = split_csv_line(row.substr(0, row.size() - 1));
+    EXPECT_EQ(f[3], std::to_string(direct[i].seed));
+    EXPECT_EQ(f[4], "value");
+    EXPECT_EQ(f[5], "4");
+    EXPECT_EQ(std::stod(f[9]), direct[i].greedy_rate) << "learner " << i;
+    EXPECT_EQ(f[7] == "1", direct[i].converged);
+    if (direct[i].converged) {
+      EXPECT_EQ(std::stol(f[8]), direct[i].iterations);
+    }
+    EXPECT_EQ(std::stol(f[12]), direct[i].learning_hits);
+  }
+  // The per-trial seeds pair every grid point with the same five problems.
+  const auto f10 = split_csv_line(t.rows.at(10).substr(0, t.rows.at(10).size() - 1));
+  EXPECT_EQ(f10[3], std::to_string(derive_seed(11, 0)));
+  EXPECT_EQ(f10[4], "literal");
+}
+
+TEST_F(SweepRunner, BitIdenticalForThreadsAndBatchSizes) {
+  for (auto [threads, batch] : {std::pair{2, 8}, std::pair{2, 3}, std::pair{1, 64}}) {
+    const std::string d = fresh_dir("tb" + std::to_string(threads) + "_" + std::to_string(batch));
+    run(*config_, d, threads, batch);
+    EXPECT_EQ(slurp(d + "/results.csv"), *reference_) << threads << " threads, batch " << batch;
+  }
+}
+
+TEST_F(SweepRunner, CancelledThenResumedEqualsUninterrupted) {
+  const std::string d = fresh_dir("cancel");
+  std::atomic<bool> stop{false};
+  const SweepSummary s1 = run(*config_, d, 2, 2, false, {}, &stop, [&](const SweepProgress& p) {
+    if (p.done >= 3) stop = true;
+  });
+  EXPECT_TRUE(s1.cancelled);
+  EXPECT_LT(s1.ran, 20);
+  EXPECT_GE(s1.ran, 3);
+  // The partial file holds complete rows only.
+  const ResultsTable partial = read_results(d + "/results.csv", "", 20, false);
+  EXPECT_EQ(static_cast<int>(partial.rows.size()), s1.ran);
+  const SweepSummary s2 = run(*config_, d, 2, 5, true);
+  EXPECT_EQ(s2.resumed, s1.ran);
+  EXPECT_EQ(s2.ran, 20 - s1.ran);
+  EXPECT_FALSE(s2.cancelled);
+  EXPECT_EQ(slurp(d + "/results.csv"), *reference_);
+}
+
+TEST_F(SweepRunner, ShardsMergeIntoTheUnshardedRun) {
+  const std::string d = fresh_dir("shards");
+  for (int i = 0; i < 3; ++i) {
+    const SweepSummary s = run(*config_, d, 1, 0, false, {i, 3});
+    EXPECT_EQ(s.total, i < 2 ? 7 : 6);
+    EXPECT_EQ(s.dir, d + "/shard-" + std::to_string(i) + "-of-3");
+  }
+  const MergeSummary m = merge_sweeps({d}, d);
+  EXPECT_EQ(m.shards, 3);
+  EXPECT_EQ(m.learners, 20);
+  EXPECT_EQ(slurp(d + "/results.csv"), *reference_);
+}
+
+TEST_F(SweepRunner, MergeRefusesShardsThatDoNotFit) {
+  const std::string d = fresh_dir("badmerge");
+  run(*config_, d, 1, 0, false, {0, 2});
+  // A missing shard.
+  try {
+    merge_sweeps({d}, d + "/out");
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("shards missing: 1 (of 2)"), std::string::npos) << e.what();
+  }
+  // A shard of another configuration.
+  const SweepConfig other = parse_sweep_config_text(std::string(kConfig) + "\n", "other.toml");
+  std::string text = kConfig;
+  text.replace(text.find("seed = 11"), 9, "seed = 12");
+  const SweepConfig c12 = parse_sweep_config_text(text, "c12.toml");
+  run(c12, d, 1, 0, false, {1, 2});
+  try {
+    merge_sweeps({d}, d + "/out");
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("is a shard of another configuration"), std::string::npos) << e.what();
+  }
+  // The same shard twice.
+  try {
+    merge_sweeps({d + "/shard-0-of-2", d + "/shard-0-of-2"}, d + "/out");
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("given twice"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(SweepRunner, RefusesToOverwriteOrResumeAnotherSweep) {
+  EXPECT_THROW(run(*config_, *reference_dir_), ValidationError);  // results.csv exists, no --resume
+  std::string text = kConfig;
+  text.replace(text.find("max_hits = 3000"), 15, "max_hits = 2000");
+  const SweepConfig changed = parse_sweep_config_text(text, "changed.toml");
+  try {
+    run(changed, *reference_dir_, 1, 0, true);
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds a sweep of another configuration"), std::string::npos) << e.what();
+  }
+  // Resuming a finished sweep runs nothing and changes nothing.
+  const SweepSummary s = run(*config_, *reference_dir_, 1, 0, true);
+  EXPECT_EQ(s.ran, 0);
+  EXPECT_EQ(s.resumed, 20);
+  EXPECT_EQ(slurp(*reference_dir_ + "/results.csv"), *reference_);
+}
+
+TEST_F(SweepRunner, ResumeRefusesATamperedFile) {
+  const std::string d = fresh_dir("tamper");
+  fs::create_directories(d);
+  fs::copy(*reference_dir_ + "/manifest.json", d + "/manifest.json");
+  std::string text = *reference_;
+  text.replace(text.rfind("\n", text.size() - 2) + 1, 2, "3,");  // the last row claims to be learner 3 again
+  std::ofstream(d + "/results.csv", std::ios::binary) << text;
+  EXPECT_THROW(run(*config_, d, 1, 0, true), ValidationError);
+  std::ofstream(d + "/results.csv", std::ios::binary) << reference_->substr(0, reference_->size() - 5);
+  try {
+    run(*config_, d, 1, 0, true);
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("no newline"), std::string::npos) << e.what();
+  }
+}
+
+TEST_F(SweepRunner, ParseShard) {
+  EXPECT_EQ(parse_shard("2/5", "--shard").index, 2);
+  EXPECT_EQ(parse_shard("2/5", "--shard").count, 5);
+  for (const char* bad : {"5/5", "-1/3", "1", "a/b", "1/0", "1/2x"}) EXPECT_THROW(parse_shard(bad, "--shard"), ValidationError) << bad;
+}
+
+}  // namespace
+}  // namespace hybridlearn
