@@ -28,6 +28,7 @@ target_compile_options(hybridlearn_warnings INTERFACE -Wall -Wextra -Wpedantic)
 
 add_library(hybridlearn
   core/src/batch.cpp
+  core/src/batch_io.cpp
   core/src/boundary_set.cpp
   core/src/brockett.cpp
   core/src/controller_set.cpp
@@ -37,6 +38,10 @@ add_library(hybridlearn
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
+  core/src/robot_emulator.cpp
+  core/src/robot_protocol.cpp
+  core/src/robot_serial_port.cpp
+  core/src/robot_system.cpp
   core/src/serpent.cpp
   core/src/trainer.cpp
   kernels/src/brockett.cpp
@@ -46,6 +51,7 @@ add_library(hybridlearn
   integrators/src/cvode_integrator.cpp
   integrators/src/cvode_session.cpp
   integrators/src/dopri.cpp
+  integrators/src/robot_plant.cpp
 )
 add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
 target_include_directories(hybridlearn PUBLIC

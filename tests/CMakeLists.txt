@@ -16,6 +16,9 @@ add_executable(hybridlearn_tests
   core/serpent_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
+  core/batch_io_test.cpp
+  robot/protocol_test.cpp
+  robot/robot_plant_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings

@@ -1,0 +1,59 @@
+#pragma once
+// A simulated robot that speaks docs/robot-protocol.md on a byte channel (the master side of a
+// pty): it steps any hybrid system with n_I = 2 servo angles and m = 2 servo rates (RK4 on its
+// batched flow, one lane, angles clamped to the system's bounds) and reports x_I as the servo
+// positions and x_E row 0 as the distance. Faults can be injected to test the host.
+#include <atomic>
+#include <memory>
+#include <string>
+
+#include <Eigen/Dense>
+
+#include "hybridlearn/core/hybrid_system.hpp"
+#include "hybridlearn/robot/serial_port.hpp"
+
+namespace hybridlearn::robot {
+
+struct EmulatorOptions {
+  double dt = 0.05;             // s of robot time per status frame (the firmware's 20 Hz)
+  int substeps = 10;            // RK4 steps per frame
+  // 0: lockstep, faster than real time: after each status frame the robot waits (up to
+  // lockstep_timeout_ms) for the host's reply, then advances dt. > 0: real time x time_scale.
+  double time_scale = 0.0;
+  int lockstep_timeout_ms = 1000;
+  int connect_timeout_ms = 30000;  // no host within this long: give up
+  double watchdog = 0.5;        // s of robot time without a command: servos stop (as the firmware)
+  double distance_origin = 0.0; // m added to x_E row 0 in the reported distance
+  // Faults (0: never). Frame numbers count status frames sent, from 1.
+  long corrupt_every = 0;       // every N-th frame has a flipped bit (checksum mismatch)
+  long bad_reading_every = 0;   // every N-th frame reports "no echo"
+  long bad_reading_after = 0;   // every frame after the N-th reports "no echo"
+  long go_silent_after = 0;     // after N frames send nothing more (but keep the port open)
+  long hang_up_after = 0;       // after N frames close the port
+  long max_frames = 0;          // stop after N frames (0: until the host disconnects)
+};
+
+struct EmulatorStats {
+  long frames = 0, commands = 0, bad_commands = 0, missed_replies = 0;
+  double sim_time = 0.0;
+  std::string end;  // why serve() returned
+};
+
+class RobotEmulator {
+ public:
+  // x0: the initial [x_I; x_E] (n_state); params: the system's parameters (n_params).
+  RobotEmulator(std::shared_ptr<const HybridSystem> plant, Eigen::VectorXd x0, EmulatorOptions options,
+                Eigen::VectorXd params = {});
+  // Serves one host on `port` until it disconnects, a fault ends the session, max_frames, or
+  // `stop` becomes true. Closes the port when it hangs up on purpose.
+  EmulatorStats serve(LineChannel& port, const std::atomic<bool>* stop = nullptr);
+  const Eigen::VectorXd& state() const noexcept { return x_; }  // [x_I; x_E; r]
+
+ private:
+  void step(double h);
+  std::shared_ptr<const HybridSystem> sys_;
+  EmulatorOptions o_;
+  Eigen::VectorXd x_, p_, u_;
+};
+
+}  // namespace hybridlearn::robot
