@@ -70,7 +70,7 @@ target_link_libraries(hybridlearn
 # -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
 target_compile_options(hybridlearn PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
 
-add_executable(hybridlearn_cli cli/main.cpp cli/simulate.cpp cli/trace_csv.cpp)
+add_executable(hybridlearn_cli cli/main.cpp cli/simulate.cpp cli/trace_csv.cpp cli/robot.cpp cli/robot_emulator.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
 

@@ -17,6 +17,8 @@
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/serpent.hpp"
+#include "robot.hpp"
+#include "robot_emulator.hpp"
 #include "simulate.hpp"
 #include "trace_csv.hpp"
 
@@ -235,6 +237,12 @@ int main(int argc, char** argv) {
   hl::cli::SimulateOptions so;
   auto* sim = app.add_subcommand("simulate", "Replay a controller sequence on a system and print the state at each boundary hit");
   hl::cli::add_simulate_options(*sim, so);
+  hl::cli::RobotOptions ro;
+  auto* robot = app.add_subcommand("robot", "Learn on a real two-servo robot over a serial link (docs/robot-protocol.md)");
+  hl::cli::add_robot_options(*robot, ro);
+  hl::cli::RobotEmulatorOptions eo;
+  auto* emu = app.add_subcommand("robot-emulator", "Simulate the robot on a pseudo-terminal for `hybridlearn robot --port`");
+  hl::cli::add_robot_emulator_options(*emu, eo);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -243,6 +251,8 @@ int main(int argc, char** argv) {
   try {
     if (*train) return run_train(o);
     if (*sim) return hl::cli::run_simulate(so);
+    if (*robot) return hl::cli::run_robot(ro);
+    if (*emu) return hl::cli::run_robot_emulator(eo);
   } catch (const hl::Error& e) {
     std::fprintf(stderr, "hybridlearn: error: %s\n", e.what());
     return 2;

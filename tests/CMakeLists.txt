@@ -56,3 +56,10 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/bad_cell.csv "u1,u2\n1,x\n")
 cli_fails(controls_bad_cell "bad_cell.csv:2 column 2: 'x' is not a number" simulate --links 2 --controls ${CMAKE_CURRENT_BINARY_DIR}/bad_cell.csv)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/gait.csv "u1,u2\n1,0.5\n-1,-0.5\n1,0.5\n")
 cli_test(simulate_rows "seg,t,x,y,x_dot,y_dot\n-1,0,0,0,0,0\n0,[0-9.e+-]+,[^\n]*\n1,[^\n]*\n2," simulate --links 2 --controls ${CMAKE_CURRENT_BINARY_DIR}/gait.csv)
+
+# The robot link end to end through the two CLI processes (tests/robot/robot_cli.sh).
+foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port)
+  add_test(NAME cli.robot.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/robot_cli.sh ${HL} ${case} ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(cli.robot.${case} PROPERTIES TIMEOUT 90 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)")
+endforeach()

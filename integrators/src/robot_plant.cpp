@@ -214,6 +214,7 @@ void RobotPlant::run(LearnerBatch& b, HitHandler& handler) {
   while (b.active(0)) {
     send(to_milli(b.u[b.at(0, 0)]), to_milli(b.u[b.at(1, 0)]));  // one command per line received
     const Got g = receive(o_.timeout_ms);
+    if (o_.interrupted && o_.interrupted->load()) throw LinkError("robot: interrupted");
     if (g == Got::timeout) {
       ++stats_.timeouts;
       if (++timeouts_in_row > o_.retries)

@@ -226,5 +226,27 @@ TEST(RobotPlant, ALinkThatOnlyGivesGarbageIsAClearError) {
   EXPECT_NE(o.error.find("wrong --baud?"), std::string::npos);
 }
 
+TEST(RobotPlant, NoRobotAtAllIsAStartupTimeout) {
+  Pty pty = open_pty();  // nobody serves the master
+  LineChannel port = open_serial(pty.slave_path, 57600);
+  RobotPlantOptions o = quick();
+  o.startup_timeout_ms = 300;
+  RobotPlant plant(port, o);
+  try {
+    plant.connect();
+    FAIL() << "connected to nobody";
+  } catch (const LinkError& e) {
+    EXPECT_NE(std::string(e.what()).find("no status frame from " + pty.slave_path + " within 0.3 s of connecting"),
+              std::string::npos)
+        << e.what();
+  }
+  // The hello and the startup retries were sent, one per silent period.
+  std::string line;
+  ASSERT_EQ(pty.master.read_line(100, line), LineChannel::Read::line);
+  const Decoded d = decode(line);
+  ASSERT_EQ(d.kind, Decoded::Kind::command);
+  EXPECT_EQ(d.command, (CommandFrame{0, 0, 0, 0}));
+}
+
 }  // namespace
 }  // namespace hybridlearn::robot

@@ -6,6 +6,7 @@
 // located by linear interpolation between two frames); the crossing (x, t, hit) goes to the
 // handler exactly as a simulated one would, so the unchanged Learner drives the robot.
 // docs/robot-protocol.md describes the protocol, the timing and the error handling.
+#include <atomic>
 #include <functional>
 #include <string>
 #include <vector>
@@ -25,6 +26,7 @@ struct RobotPlantOptions {
   double distance_min = -1e300, distance_max = 1e300;  // m: readings outside are bad readings
   double rate_window = 0.2;      // s: the external rate at a hit is the slope over this much of the past
   std::function<void(const std::string&)> log;  // retries and skips; default: stderr
+  const std::atomic<bool>* interrupted = nullptr;  // set (e.g. by SIGINT): run() ends with LinkError
 };
 
 struct LinkStats {
