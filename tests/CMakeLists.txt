@@ -63,3 +63,9 @@ foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/robot_cli.sh ${HL} ${case} ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(cli.robot.${case} PROPERTIES TIMEOUT 90 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)")
 endforeach()
+
+# The Arduino sketch compiled on the host against a stub Arduino API, checked with the host codec.
+add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
+target_include_directories(hybridlearn_firmware_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/robot/stub_include)
+target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
+gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
