@@ -19,6 +19,8 @@ void add_robot_emulator_options(CLI::App& sub, RobotEmulatorOptions& o) {
   sub.add_option("--substeps", e.substeps, "RK4 steps per frame")->capture_default_str();
   sub.add_option("--time-scale", e.time_scale, "0: lockstep (each frame waits for the host's reply, faster than real time); "
                                                "> 0: real time x this")->capture_default_str();
+  sub.add_option("--servo-limit", e.servo_limit, "The servos stop at +- this [rad] (the firmware's limit; host: --servo-min/max)")
+      ->capture_default_str();
   sub.add_option("--distance-origin", e.distance_origin, "Metres added to the reported distance")->capture_default_str();
   sub.add_option("--connect-timeout", o.connect_timeout, "Seconds to wait for the host before giving up")->capture_default_str();
   sub.add_option("--corrupt-every", e.corrupt_every, "Fault: every N-th frame has a wrong checksum")->capture_default_str();

@@ -26,6 +26,9 @@ RobotEmulator::RobotEmulator(std::shared_ptr<const HybridSystem> plant, Eigen::V
   x_.head(sys_->n_state()) = x0;
   p_ = params.size() ? params : Eigen::VectorXd::Zero(std::max(1, sys_->n_params()));
   u_ = Eigen::VectorXd::Zero(2);
+  if (!(o_.servo_limit > 0.0)) throw ValidationError("--servo-limit", "must be > 0");
+  lo_ = sys_->lower().head(2).cwiseMax(-o_.servo_limit);
+  hi_ = sys_->upper().head(2).cwiseMin(o_.servo_limit);
 }
 
 void RobotEmulator::step(double h) {
@@ -41,7 +44,7 @@ void RobotEmulator::step(double h) {
   y = x_ + h * k3;
   sys_->flow(1, 1, y.data(), u_.data(), p, k4.data());
   x_ += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-  for (int j = 0; j < 2; ++j) x_[j] = std::clamp(x_[j], sys_->lower()[j], sys_->upper()[j]);
+  for (int j = 0; j < 2; ++j) x_[j] = std::clamp(x_[j], lo_[j], hi_[j]);
 }
 
 EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* stop) {
@@ -101,7 +104,7 @@ EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* s
     f.pos2 = milli(x_[1]);
     f.dist = milli(x_[2] + o_.distance_origin);
     for (int j = 0; j < 2; ++j)
-      if (x_[j] <= sys_->lower()[j] || x_[j] >= sys_->upper()[j]) f.flags |= kFlagServoLimit;
+      if (x_[j] <= lo_[j] || x_[j] >= hi_[j]) f.flags |= kFlagServoLimit;
     if ((o_.bad_reading_every && n % o_.bad_reading_every == 0) || (o_.bad_reading_after && n > o_.bad_reading_after)) {
       f.flags |= kFlagNoEcho;
       f.dist = 0;

@@ -12,7 +12,7 @@ fail() { echo "FAIL ($CASE): $*"; echo "--- robot output:"; cat "$DIR/out" 2>/de
 
 start_emulator() {  # emulator flags...
   rm -f "$DIR/tty"
-  timeout 60 "$HL" robot-emulator --link "$DIR/tty" --connect-timeout 20 "$@" >"$DIR/emu" 2>&1 &
+  timeout 60 "$HL" robot-emulator --link "$DIR/tty" --connect-timeout 20 --servo-limit 1 "$@" >"$DIR/emu" 2>&1 &
   EMU_PID=$!
   for _ in $(seq 100); do [ -e "$DIR/tty" ] && return 0; sleep 0.05; done
   fail "the emulator made no link"

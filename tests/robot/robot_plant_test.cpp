@@ -49,6 +49,7 @@ LearnerBatch robot_batch(std::uint64_t seed = 3, long max_hits = 300) {
 class EmulatedRobot {
  public:
   explicit EmulatedRobot(EmulatorOptions o) : pty_(open_pty()) {
+    o.servo_limit = 1.0;  // Brockett's box, as the host's RobotSetup here
     thread_ = std::thread([this, o] {
       RobotEmulator emu(testing::brockett(), Eigen::Vector3d::Zero(), o);
       stats_ = emu.serve(pty_.master, &stop_);

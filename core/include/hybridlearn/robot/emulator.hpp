@@ -1,7 +1,7 @@
 #pragma once
 // A simulated robot that speaks docs/robot-protocol.md on a byte channel (the master side of a
 // pty): it steps any hybrid system with n_I = 2 servo angles and m = 2 servo rates (RK4 on its
-// batched flow, one lane, angles clamped to the system's bounds) and reports x_I as the servo
+// batched flow, one lane, angles clamped to the servo limits) and reports x_I as the servo
 // positions and x_E row 0 as the distance. Faults can be injected to test the host.
 #include <atomic>
 #include <memory>
@@ -24,6 +24,7 @@ struct EmulatorOptions {
   int connect_timeout_ms = 30000;  // no host within this long: give up
   double watchdog = 0.5;        // s of robot time without a command: servos stop (as the firmware)
   double distance_origin = 0.0; // m added to x_E row 0 in the reported distance
+  double servo_limit = 0.8;     // rad: the servos stop at +-this (and at the system's bounds), as the firmware
   // Faults (0: never). Frame numbers count status frames sent, from 1.
   long corrupt_every = 0;       // every N-th frame has a flipped bit (checksum mismatch)
   long bad_reading_every = 0;   // every N-th frame reports "no echo"
@@ -53,7 +54,7 @@ class RobotEmulator {
   void step(double h);
   std::shared_ptr<const HybridSystem> sys_;
   EmulatorOptions o_;
-  Eigen::VectorXd x_, p_, u_;
+  Eigen::VectorXd x_, p_, u_, lo_, hi_;
 };
 
 }  // namespace hybridlearn::robot
