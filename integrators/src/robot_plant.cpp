@@ -99,6 +99,10 @@ RobotPlant::Got RobotPlant::receive(int timeout_ms) {
       ++stats_.stale;
       note(stats_.stale, "status frame " + std::to_string(f.seq) + " repeated or out of order after " +
                              std::to_string(last_seq_) + ": skipped");
+      // A robot that only repeats itself must not keep the host busy forever either.
+      if (++consecutive_bad_ > o_.max_errors)
+        throw LinkError("robot: " + std::to_string(consecutive_bad_) + " bad readings in a row (last: status frame " +
+                        std::to_string(f.seq) + " repeated or out of order)");
       return Got::bad;
     }
     // Frames missing from the sequence that were not already counted as corrupt lines.

@@ -251,3 +251,43 @@ TEST(RobotPlant, NoRobotAtAllIsAStartupTimeout) {
 
 }  // namespace
 }  // namespace hybridlearn::robot
+
+namespace hybridlearn::robot {
+namespace {
+
+// A robot that repeats one frame forever (a stuck sequence counter) must end in an error too.
+TEST(RobotPlant, ARepeatingRobotIsAClearError) {
+  Pty pty = open_pty();
+  std::atomic<bool> stop{false};
+  std::thread robot([&] {
+    std::string line;
+    const std::string frame = encode(StatusFrame{5, 100, 0, 0, 0, 0, 0});
+    while (!stop) {
+      const auto r = pty.master.read_line(50, line);
+      if (r == LineChannel::Read::closed) break;
+      if (r == LineChannel::Read::line && !pty.master.write_all(frame, 100)) break;
+    }
+  });
+  LearnerBatch b = robot_batch();
+  std::string error;
+  {
+    LineChannel port = open_serial(pty.slave_path, 57600);
+    RobotPlant plant(port, quick());
+    Learner learner;
+    try {
+      plant.anchor(b);
+      learner.start(b);
+      plant.run(b, learner);
+    } catch (const LinkError& e) {
+      error = e.what();
+    }
+    EXPECT_EQ(plant.stats().stale, 11);
+  }
+  stop = true;
+  robot.join();
+  EXPECT_NE(error.find("11 bad readings in a row (last: status frame 5 repeated or out of order)"), std::string::npos)
+      << error;
+}
+
+}  // namespace
+}  // namespace hybridlearn::robot
