@@ -34,6 +34,7 @@ endif()
 
 add_library(hybridlearn
   core/src/batch.cpp
+  core/src/batch_io.cpp
   core/src/boundary_set.cpp
   core/src/brockett.cpp
   core/src/controller_set.cpp
@@ -43,6 +44,10 @@ add_library(hybridlearn
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
+  core/src/robot_emulator.cpp
+  core/src/robot_protocol.cpp
+  core/src/robot_serial_port.cpp
+  core/src/robot_system.cpp
   core/src/serpent.cpp
   core/src/sweep_config.cpp
   core/src/sweep_results.cpp
@@ -56,6 +61,7 @@ add_library(hybridlearn
   integrators/src/cvode_integrator.cpp
   integrators/src/cvode_session.cpp
   integrators/src/dopri.cpp
+  integrators/src/robot_plant.cpp
 )
 add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
 target_include_directories(hybridlearn PUBLIC
@@ -82,7 +88,8 @@ set_source_files_properties(core/src/sweep_runner.cpp PROPERTIES COMPILE_DEFINIT
 # -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
 target_compile_options(hybridlearn PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
 
-add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/simulate.cpp cli/sweep.cpp)
+add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/simulate.cpp
+                              cli/sweep.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).

@@ -18,6 +18,8 @@
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/serpent.hpp"
 #include "mpi_sweep.hpp"
+#include "robot.hpp"
+#include "robot_emulator.hpp"
 #include "simulate.hpp"
 #include "sweep.hpp"
 #include "hybridlearn/core/trace_csv.hpp"
@@ -244,6 +246,12 @@ int main(int argc, char** argv) {
   auto* merge = app.add_subcommand("merge", "Join the shard directories of one sweep into one results.csv");
   hl::cli::add_merge_options(*merge, mo);
   for (int i = 0; i < argc; ++i) swo.command_line += (i ? " " : "") + std::string(argv[i]);
+  hl::cli::RobotOptions ro;
+  auto* robot = app.add_subcommand("robot", "Learn on a real two-servo robot over a serial link (docs/robot-protocol.md)");
+  hl::cli::add_robot_options(*robot, ro);
+  hl::cli::RobotEmulatorOptions eo;
+  auto* emu = app.add_subcommand("robot-emulator", "Simulate the robot on a pseudo-terminal for `hybridlearn robot --port`");
+  hl::cli::add_robot_emulator_options(*emu, eo);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -254,6 +262,8 @@ int main(int argc, char** argv) {
     if (*sim) return hl::cli::run_simulate(so);
     if (*sweep) return hl::cli::run_sweep_command(swo);
     if (*merge) return hl::cli::run_merge_command(mo);
+    if (*robot) return hl::cli::run_robot(ro);
+    if (*emu) return hl::cli::run_robot_emulator(eo);
   } catch (const hl::Error& e) {
     std::fprintf(stderr, "hybridlearn: error: %s\n", e.what());
     return 2;

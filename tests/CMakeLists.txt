@@ -19,6 +19,9 @@ add_executable(hybridlearn_tests
   sweep/config_test.cpp
   sweep/results_test.cpp
   sweep/runner_test.cpp
+  core/batch_io_test.cpp
+  robot/protocol_test.cpp
+  robot/robot_plant_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
@@ -80,3 +83,15 @@ if(HYBRIDLEARN_MPI)
   add_test(NAME sweep.mpi_two_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_sweep.sh ${HL}
            ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)
 endif()
+# The robot link end to end through the two CLI processes (tests/robot/robot_cli.sh).
+foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port)
+  add_test(NAME cli.robot.${case}
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/robot_cli.sh ${HL} ${case} ${CMAKE_CURRENT_BINARY_DIR})
+  set_tests_properties(cli.robot.${case} PROPERTIES TIMEOUT 90 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)")
+endforeach()
+
+# The Arduino sketch compiled on the host against a stub Arduino API, checked with the host codec.
+add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
+target_include_directories(hybridlearn_firmware_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/robot/stub_include)
+target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
+gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <atomic>
 #include <filesystem>
 #include <fstream>
@@ -35,7 +37,8 @@ wall_time = false
 )";
 
 std::string fresh_dir(const std::string& name) {
-  const std::string d = testing::TempDir() + "sweep_" + name;
+  // Per process: ctest runs each test of this suite in its own process, in parallel.
+  const std::string d = testing::TempDir() + "sweep_" + std::to_string(::getpid()) + "_" + name;
   fs::remove_all(d);
   return d;
 }
