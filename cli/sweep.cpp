@@ -142,7 +142,10 @@ int run_sweep_command(const SweepCliOptions& o) {
                          "--resume to finish\n", s.resumed + s.ran, s.total, s.dir.c_str());
     return 130;
   }
-  return s.failed ? 1 : 0;
+  if (s.failed)
+    std::fprintf(stderr, "hybridlearn sweep: %d learners failed (status 'failed', reason in the failure column)\n",
+                 s.failed);
+  return 0;  // failed lanes are results, not a failed sweep (docs/sweeps.md)
 }
 
 int run_merge_command(const MergeCliOptions& o) {
