@@ -20,6 +20,7 @@ add_executable(hybridlearn_tests
   sweep/results_test.cpp
   sweep/runner_test.cpp
   core/batch_io_test.cpp
+  core/lane_faults_test.cpp
   robot/protocol_test.cpp
   robot/robot_plant_test.cpp
 )
