@@ -39,6 +39,7 @@ add_library(hybridlearn
   core/src/problem.cpp
   core/src/serpent.cpp
   core/src/trainer.cpp
+  core/src/tuning.cpp
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
   kernels/src/sincos.cpp

@@ -41,6 +41,7 @@ struct TrainOptions {
   int batch = 8;
   long max_hits = 0;  // 0: the system's default
   bool corner_eps_given = false;
+  bool list_trials = false;  // print every trial's line, not only up to 20
   hl::LearnerParams params;
 };
 
@@ -163,6 +164,11 @@ int run_train(TrainOptions o) {
     char buf[256];
     std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
     line += buf;
+    if (r.tune_start >= 0) {
+      std::snprintf(buf, sizeof buf, " (cycle tuned from hit %ld: %ld of %ld moves kept, last measured %.4f)", r.tune_start,
+                    r.tune_accepted, r.tune_trials, r.tune_rate);
+      line += buf;
+    }
     if (refs.size() >= 2) {
       pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
       pct_bound.push_back(100.0 * r.greedy_rate / refs[1].rate);
@@ -170,7 +176,7 @@ int run_train(TrainOptions o) {
                     pct_bound.back(), refs[1].name.c_str(), refs[1].rate);
       line += buf;
     }
-    if (o.trials <= 20) std::printf("trial %d (seed %llu): %s\n", i + 1, static_cast<unsigned long long>(r.seed), line.c_str());
+    if (o.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, static_cast<unsigned long long>(r.seed), line.c_str());
   }
   if (o.trials > 1) {
     std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %d failed; "
@@ -207,11 +213,12 @@ int main(int argc, char** argv) {
   train->add_option("--trials", o.trials, "Learners to run; with more than one, learner i uses a seed derived from (seed, i)")->capture_default_str();
   train->add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
   train->add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str();
-  train->add_option("--mode", o.mode, "Reading of the paper: value (default) or literal (see docs/algorithm.md)")
-      ->check(CLI::IsMember({"value", "literal"}))->capture_default_str();
+  train->add_option("--mode", o.mode, "Reading of the paper: value (default) or literal; beyond it: oriented or adaptive (see docs/algorithm.md)")
+      ->check(CLI::IsMember({"value", "literal", "oriented", "adaptive"}))->capture_default_str();
   train->add_option("--integrator", o.integrator,
                     "analytic (exact segments, Brockett), dopri (batched Dormand-Prince), cvode (SUNDIALS); "
                     "default analytic for Brockett, dopri for the serpent");
+  train->add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
   train->add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   train->add_option("--exploration", o.exploration, "Override the mode's exploration rule: value or per-pair");
   train->add_option("--boundary-step", o.boundary_step, "Override the mode's boundary step: local, literal or frozen");

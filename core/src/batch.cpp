@@ -39,6 +39,9 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   shape_.period = period;
   int window = 2;
   for (const auto& p : params) window = std::max(window, p.converge_window);
+  // Cycle tuning checks that a measured window repeats the cycle: it needs measure + 1 cycles of codes.
+  for (const auto& p : params)
+    if (tuning_enabled(p)) window = std::max(window, (p.tune_measure_cycles + 1) * period);
   shape_.cycle_window = window;
 
   std::vector<ValidSets> valid_sets;
@@ -56,6 +59,12 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
     const auto& p = problems[static_cast<std::size_t>(l)];
     if (p.boundaries.size() != shape_.eta || p.controllers.size() != shape_.k)
       throw ValidationError(who, "every learner of a batch needs the same eta and k");
+    const LearnerParams& lp = params[static_cast<std::size_t>(l)];
+    if ((lp.learn_orientation || lp.learn_controllers) &&
+        !(system_->internal_rate_is_input() && shape_.n_internal == 2 && shape_.n_input == 2))
+      throw ValidationError(who + ": " + (lp.learn_orientation ? "learn_orientation" : "learn_controllers"),
+                            "needs a planar x_I with f_I = u (n_I = m = 2), as Brockett's system; system '" +
+                                std::string(system_->name()) + "' is not");
     if (params[static_cast<std::size_t>(l)].sigma_n2 != shape_.window)
       throw ValidationError(who + ": sigma_n2", "every learner of a batch needs the same window length");
   }
@@ -110,6 +119,26 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   steps.assign(S, 0);
   rhs_evals.assign(S, 0);
   corner_fallbacks.assign(S, 0);
+  tune_period.assign(S, 0);
+  tune_state.assign(S, 0);
+  tune_param.assign(S, -1);
+  tune_cursor.assign(S, 0);
+  tune_pend.assign(S, -1);
+  tune_count.assign(S, 0);
+  tune_wait.assign(S, 0);
+  tune_t0.assign(S, 0.0);
+  tune_r0.assign(S, 0.0);
+  tune_base.assign(S, 0.0);
+  tune_saved.assign(static_cast<std::size_t>(tune_rows()) * S, 0.0);
+  tune_pend_val.assign(static_cast<std::size_t>(tune_rows()) * S, 0.0);
+  tune_delta.assign((2 * eta + k) * S, 0.0);
+  tune_trials.assign(S, 0);
+  tune_accepted.assign(S, 0);
+  tune_dirty.assign(S, 0);
+  tune_start.assign(S, -1);
+  tune_snap.assign(2 * nI * S, 0.0);
+  tune_e1.assign(S, 0.0);
+  tune_member.assign((eta + k) * S, 0);
   results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
   for (int l = 0; l < lanes_; ++l)
     load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
@@ -118,6 +147,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   const Eigen::MatrixXd& N0 = problems.front().boundaries.normals;
   bool axis = true;
   for (const auto& p : problems) axis = axis && p.boundaries.normals == N0;
+  for (const auto& p : params) axis = axis && !p.learn_orientation;  // normals will change per lane
   std::vector<int> idx(static_cast<std::size_t>(shape_.eta), -1);
   std::vector<double> sgn(static_cast<std::size_t>(shape_.eta), 0.0);
   for (int i = 0; i < shape_.eta && axis; ++i) {
@@ -195,6 +225,8 @@ void LearnerBatch::fail_lane(int lane, std::string reason) {
   r.integrator_steps = steps[static_cast<std::size_t>(lane)];
   r.rhs_evals = rhs_evals[static_cast<std::size_t>(lane)];
   r.corner_fallbacks = corner_fallbacks[static_cast<std::size_t>(lane)];
+  r.tune_trials = tune_trials[static_cast<std::size_t>(lane)];
+  r.tune_accepted = tune_accepted[static_cast<std::size_t>(lane)];
   r.converged = converged_at[static_cast<std::size_t>(lane)] >= 0;
   r.iterations = converged_at[static_cast<std::size_t>(lane)];
   phase[static_cast<std::size_t>(lane)] = LanePhase::failed;

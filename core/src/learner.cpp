@@ -6,6 +6,8 @@
 #include <sstream>
 #include <string>
 
+#include "hybridlearn/core/tuning.hpp"
+
 namespace hybridlearn {
 
 namespace {
@@ -377,12 +379,35 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
       res.integrator_steps = b.steps[L];
       res.rhs_evals = b.rhs_evals[L];
       res.corner_fallbacks = b.corner_fallbacks[L];
+      res.tune_trials = b.tune_trials[L];
+      res.tune_accepted = b.tune_accepted[L];
+      res.tune_rate = b.tune_base[L];
+      res.tune_start = b.tune_start[L];
       b.phase[L] = LanePhase::done;
       emit(b.hits[L] + e, seg_reward, Decision{b.xi[L], false, 0.0}, true);
       return;
     }
     const Decision d = decide(b, lane, s_next, false);
     emit(b.hits[L] + e, seg_reward, d, true);
+    begin_segment(b, lane, s_next, d);
+    return;
+  }
+
+  if (b.phase[L] == LanePhase::tuning) {
+    // Q is frozen; the cycle's parameters are tuned (core/src/tuning.cpp) before the next decision.
+    const long n = ++b.hits[L];
+    tuning_hit(b, lane);
+    const bool budget_spent = n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits || n >= P.max_hits;
+    const bool evaluate = budget_spent && tuning_finish(b, lane);
+    const Decision d = decide(b, lane, s_next, false);
+    b.cycle_ring[b.at(static_cast<int>(n % sh.cycle_window), lane)] = s_next * k + d.xi;
+    if (evaluate) {
+      b.phase[L] = LanePhase::evaluating;
+      b.eval_hits[L] = 0;
+      b.eval_t0[L] = t;
+      b.eval_r0[L] = r;
+    }
+    emit(n, seg_reward, d, false);
     begin_segment(b, lane, s_next, d);
     return;
   }
@@ -459,16 +484,36 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
   const int R = sh.cycle_window;
   b.cycle_ring[b.at(static_cast<int>(n % R), lane)] = s_next * k + d.xi;
   bool periodic = false;
+  int period = 0;
   if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window) {
     // A period must repeat at least twice inside the window to count.
     const int pmax = std::min(sh.period, P.converge_window / 2);
     for (int p = 1; p <= pmax && !periodic; ++p) {
       periodic = true;
+      period = p;
       for (long t = n; t > n - (P.converge_window - p) && periodic; --t)
         periodic = b.cycle_ring[b.at(static_cast<int>(t % R), lane)] == b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)];
     }
   }
   if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window && periodic) b.converged_at[L] = n - b.streak[L];
+  if (tuning_enabled(P) && b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.tune_after_hits &&
+      n - b.converged_at[L] < P.converge_window + P.post_convergence_hits && n < P.max_hits &&
+      b.streak[L] >= P.converge_window) {
+    // Tune the cycle the learner exploits now (its period, as at convergence) for the rest of the budget.
+    const int pmax = std::min(sh.period, P.converge_window / 2);
+    for (int p = 1; p <= pmax && period == 0; ++p) {
+      bool ok = true;
+      for (long t = n; t > n - (P.converge_window - p) && ok; --t)
+        ok = b.cycle_ring[b.at(static_cast<int>(t % R), lane)] == b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)];
+      if (ok) period = p;
+    }
+    if (period > 0) {
+      begin_tuning(b, lane, period);
+      emit(n, seg_reward, d, false);
+      begin_segment(b, lane, s_next, d);
+      return;
+    }
+  }
   const bool done_learning =
       (b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits) ||
       n >= P.max_hits;

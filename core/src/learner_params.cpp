@@ -14,8 +14,18 @@ LearnerParams apply_mode(LearnerParams p, std::string_view mode) {
   } else if (mode == "literal") {
     p.exploration = ExplorationRule::per_pair;
     p.step = BoundaryStep::literal;
+  } else if (mode == "oriented" || mode == "adaptive") {
+    p.exploration = ExplorationRule::value;
+    p.step = BoundaryStep::local;
+    p.tune_offsets = true;
+    p.learn_orientation = true;
+    p.learn_controllers = mode == "adaptive";
+    // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner: sigma_th =
+    // 0.05 (kept if the caller already chose another threshold).
+    if (p.sigma_th2 == LearnerParams{}.sigma_th2) p.sigma_th2 = 0.05 * 0.05;
   } else {
-    throw ValidationError("mode", "unknown mode '" + std::string(mode) + "' (expected value or literal)");
+    throw ValidationError("mode", "unknown mode '" + std::string(mode) +
+                                      "' (expected value, literal, oriented or adaptive)");
   }
   return p;
 }
@@ -78,6 +88,20 @@ void validate_params(const LearnerParams& p) {
         "must be in [0, 0.5)", p.corner_eps);
   check(std::isfinite(p.max_segment_time) && p.max_segment_time > 0, "max_segment_time", "must be finite and > 0",
         p.max_segment_time);
+  check(std::isfinite(p.tune_contraction) && p.tune_contraction > 0 && p.tune_contraction <= 1, "tune_contraction",
+        "must be in (0, 1]", p.tune_contraction);
+  check(p.tune_measure_cycles >= 2 || p.tune_contraction == 1.0, "tune_measure_cycles",
+        "must be >= 2 to check contraction (or tune_contraction = 1)", p.tune_measure_cycles);
+  check(p.tune_after_hits >= 0, "tune_after_hits", "must be >= 0", static_cast<double>(p.tune_after_hits));
+  check(std::isfinite(p.tune_step) && p.tune_step > 0, "tune_step", "must be finite and > 0", p.tune_step);
+  check(std::isfinite(p.tune_max_step) && p.tune_max_step >= p.tune_step, "tune_max_step",
+        "must be finite and >= tune_step", p.tune_max_step);
+  check(std::isfinite(p.tune_min_step) && p.tune_min_step > 0 && p.tune_min_step <= p.tune_step, "tune_min_step",
+        "must be in (0, tune_step]", p.tune_min_step);
+  check(p.tune_settle_cycles >= 1 && p.tune_settle_cycles <= 8, "tune_settle_cycles", "must be in 1..8",
+        p.tune_settle_cycles);
+  check(p.tune_measure_cycles >= 1 && p.tune_measure_cycles <= 8, "tune_measure_cycles", "must be in 1..8",
+        p.tune_measure_cycles);
 }
 
 }  // namespace hybridlearn

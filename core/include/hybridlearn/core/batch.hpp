@@ -7,6 +7,7 @@
 //
 // Data flows one way: LearningProblem (constant) -> load_lane() -> integrator (writes x, t, hit)
 // -> Learner::on_hits (writes Q, boundaries, next controller) -> results().
+#include <algorithm>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -20,7 +21,8 @@
 
 namespace hybridlearn {
 
-enum class LanePhase : std::uint8_t { learning, evaluating, done, failed };
+// tuning: converged, Q frozen, the cycle's parameters tuned (LearnerParams::tune_*), then evaluating.
+enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed };
 
 // What a lane reports when it is finished. Written into a preallocated slot per lane.
 struct LaneResult {
@@ -34,6 +36,10 @@ struct LaneResult {
   long integrator_steps = 0;
   long rhs_evals = 0;
   long corner_fallbacks = 0;   // hits where no valid controller pointed inward at every nearby face
+  long tune_trials = 0;        // cycle tuning: parameter moves measured
+  long tune_accepted = 0;      // ... and kept
+  double tune_rate = 0.0;      // the last kept cycle rate the tuning measured (0: no tuning)
+  long tune_start = -1;        // learning hit at which tuning began (-1: never)
   bool failed = false;
   std::string failure;         // why the lane failed (empty when it did not)
 };
@@ -125,6 +131,25 @@ class LearnerBatch {
   AlignedVector<std::int64_t> eval_hits;     // (1 x stride)
   AlignedVector<double> eval_t0, eval_r0;    // (1 x stride)
   AlignedVector<std::int64_t> steps, rhs_evals, corner_fallbacks;  // (1 x stride) integrator/learner stats
+  // ---- cycle tuning (core/src/tuning.cpp; parameter ids: offset i, eta + angle i, 2 eta + controller a) ----
+  AlignedVector<std::int32_t> tune_period;   // (1 x stride) period of the converged cycle
+  AlignedVector<std::int32_t> tune_state;    // (1 x stride) TuneState
+  AlignedVector<std::int32_t> tune_param;    // (1 x stride) parameter under trial
+  AlignedVector<std::int32_t> tune_cursor;   // (1 x stride) next parameter to try
+  AlignedVector<std::int32_t> tune_pend;     // (1 x stride) parameter whose change waits for a safe hit (-1 none)
+  AlignedVector<std::int64_t> tune_count;    // (1 x stride) hits since the last change was applied
+  AlignedVector<std::int64_t> tune_wait;     // (1 x stride) hits the pending change has waited
+  AlignedVector<double> tune_t0, tune_r0, tune_base;  // (1 x stride) measurement start, base cycle rate
+  AlignedVector<double> tune_saved;    // (tune_rows x stride) base value of the parameter under trial
+  AlignedVector<double> tune_pend_val; // (tune_rows x stride) value the pending change writes
+  AlignedVector<double> tune_delta;    // ((2 eta + k) x stride) compass step of each parameter
+  AlignedVector<std::int64_t> tune_trials, tune_accepted;  // (1 x stride)
+  AlignedVector<double> tune_snap;           // (2 n_I x stride) x_I one and two cycles into the measurement
+  AlignedVector<double> tune_e1;             // (1 x stride) how far x_I moved over the first measured cycle
+  AlignedVector<std::int64_t> tune_start;    // (1 x stride) hit at which tuning began (-1 never)
+  AlignedVector<std::int32_t> tune_dirty;    // (1 x stride) the parameter under trial differs from its base value
+  AlignedVector<std::uint8_t> tune_member;   // ((eta + k) x stride) boundary i / controller eta + a is on the cycle
+  int tune_rows() const noexcept { return std::max({1, shape_.n_internal, shape_.n_input}); }
 
   std::vector<LaneResult> results;  // (lanes) preallocated result slots
 

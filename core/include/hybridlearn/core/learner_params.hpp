@@ -57,9 +57,37 @@ struct LearnerParams {
   long eval_hits = 2000;               // ... then the hits the long-run rate is measured over
   double corner_eps = 1e-4;            // a face within corner_eps * (box width) of the state is "at" it
   double max_segment_time = 1e6;       // a segment longer than this fails the lane
+
+  // Cycle tuning, beyond the paper (modes oriented and adaptive; docs/algorithm.md "Beyond the
+  // paper"). Once the lane has converged to a limit cycle, Q is frozen and the post-convergence
+  // hits run a compass search on the cycle's measured long-run rate instead of the per-hit
+  // boundary step: one parameter of a boundary or controller on the cycle is moved by +-step,
+  // kept when the rate measured over whole cycles rises, and its step shrinks when neither sign helps.
+  bool tune_offsets = false;       // the cycle's boundary offsets (kept while D-bar stays inside the box)
+  bool learn_orientation = false;  // the cycle's boundary normals (rotated about o_i; needs n_I = 2, f_I = u)
+  bool learn_controllers = false;  // the cycle's controller directions (rotated; needs m = n_I = 2, f_I = u)
+  // Tuning starts once this many post-convergence hits of ordinary learning (Q updates, the
+  // per-hit boundary step) have brought the boundaries out, at the first hit where the last
+  // converge_window decisions are exploiting and periodic; it runs to the end of the budget.
+  long tune_after_hits = 5000;
+  double tune_step = 0.02;         // initial step (offset units for offsets, radians for angles)
+  double tune_max_step = 0.16;     // a kept move doubles its step, up to this
+  double tune_min_step = 1e-4;     // a parameter whose step shrank below this is left alone
+  int tune_settle_cycles = 2;      // cycles flown after a change before measuring
+  int tune_measure_cycles = 2;     // cycles the rate is measured over
+  // A move is kept only if the cycle is clearly attracting: over the last measured cycle x_I moved
+  // at most tune_contraction times as far as over the first (or less than 1e-9 of the box).
+  double tune_contraction = 0.5;
 };
 
-// A named bundle of readings: "value" (default) and "literal".
+// True when the lane tunes its cycle after convergence (any tune_* / learn_* flag set).
+inline bool tuning_enabled(const LearnerParams& p) {
+  return p.tune_offsets || p.learn_orientation || p.learn_controllers;
+}
+
+// A named bundle of readings: "value" (default), "literal", and beyond the paper "oriented"
+// (value + tuning of the cycle's boundary offsets and orientations) and "adaptive" (oriented +
+// the cycle's controller directions).
 struct LearnerMode {
   std::string name;
   ExplorationRule exploration;

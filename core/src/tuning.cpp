@@ -1,0 +1,410 @@
+#include "hybridlearn/core/tuning.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "hybridlearn/core/learner.hpp"
+#include "hybridlearn/core/polytope.hpp"
+
+namespace hybridlearn {
+
+namespace {
+
+enum Kind { offset_kind, angle_kind, controller_kind };
+
+Kind kind_of(const LearnerBatch& b, int id) {
+  const int eta = b.shape().eta;
+  return id < eta ? offset_kind : id < 2 * eta ? angle_kind : controller_kind;
+}
+int index_of(const LearnerBatch& b, int id) {
+  const int eta = b.shape().eta;
+  return id < eta ? id : id < 2 * eta ? id - eta : id - 2 * eta;
+}
+int n_params(const LearnerBatch& b) { return 2 * b.shape().eta + b.shape().k; }
+int cycle_len(const LearnerBatch& b, int lane, int cycles) {
+  return cycles * b.tune_period[static_cast<std::size_t>(lane)];
+}
+
+bool enabled(const LearnerBatch& b, int lane, int id) {
+  const LearnerParams& P = b.params(lane);
+  switch (kind_of(b, id)) {
+    case offset_kind: return P.tune_offsets;
+    case angle_kind: return P.learn_orientation;
+    case controller_kind: return P.learn_controllers;
+  }
+  return false;
+}
+bool member(const LearnerBatch& b, int lane, int id) {
+  const int eta = b.shape().eta;
+  const int row = kind_of(b, id) == controller_kind ? eta + index_of(b, id) : index_of(b, id);
+  return b.tune_member[b.at(row, lane)] != 0;
+}
+
+// The parameter's value: an offset (1 row), a normal (n_I rows) or a controller (m rows).
+int rows_of(const LearnerBatch& b, int id) {
+  const Kind kd = kind_of(b, id);
+  return kd == offset_kind ? 1 : kd == angle_kind ? b.shape().n_internal : b.shape().n_input;
+}
+double* slot(LearnerBatch& b, int lane, int id, int j) {
+  const int i = index_of(b, id);
+  switch (kind_of(b, id)) {
+    case offset_kind: return &b.offsets[b.at(i, lane)];
+    case angle_kind: return &b.normals[b.at(i * b.shape().n_internal + j, lane)];
+    case controller_kind: return &b.controllers[b.at(i * b.shape().n_input + j, lane)];
+  }
+  return nullptr;
+}
+void read(LearnerBatch& b, int lane, int id, AlignedVector<double>& dst) {
+  for (int j = 0; j < rows_of(b, id); ++j) dst[b.at(j, lane)] = *slot(b, lane, id, j);
+}
+
+// The value of `id` moved by sign * step from its base value (tune_saved): an offset shifts, a
+// normal or a controller rotates in the plane. Returns false when the move is clamped to nothing.
+bool propose(LearnerBatch& b, int lane, int id, double sign, double* out) {
+  const double step = sign * b.tune_delta[b.at(id, lane)];
+  const double* base = &b.tune_saved[b.at(0, lane)];
+  const std::size_t S = static_cast<std::size_t>(b.stride());
+  if (kind_of(b, id) == offset_kind) {
+    const double lo = b.offset_min[b.at(index_of(b, id), lane)];
+    out[0] = std::max(lo, base[0] + step);
+    return out[0] != base[0];
+  }
+  const double c = std::cos(step), s = std::sin(step), v0 = base[0], v1 = base[S];
+  out[0] = c * v0 - s * v1;
+  out[1] = s * v0 + c * v1;
+  return true;
+}
+
+// Does the lane stay well-formed with `vals` written into `id`? D-bar non-empty, bounded and
+// inside the box; every boundary with a valid controller. The lane is left unchanged.
+bool feasible(LearnerBatch& b, int lane, int id, const double* vals) {
+  const int r = rows_of(b, id);
+  double old[8];
+  for (int j = 0; j < r; ++j) {
+    old[j] = *slot(b, lane, id, j);
+    *slot(b, lane, id, j) = vals[j];
+  }
+  bool ok = kind_of(b, id) == controller_kind || dbar_inside_box(b, lane);
+  if (ok && kind_of(b, id) != offset_kind) {
+    const int eta = b.shape().eta, k = b.shape().k, nI = b.shape().n_internal;
+    for (int i = 0; i < eta && ok; ++i) {
+      bool any = false;
+      for (int a = 0; a < k && !any; ++a) {
+        double dot = 0.0;
+        for (int j = 0; j < nI; ++j) dot += b.normals[b.at(i * nI + j, lane)] * b.controllers[b.at(a * nI + j, lane)];
+        any = dot < 0.0;
+      }
+      ok = any;
+    }
+  }
+  for (int j = 0; j < r; ++j) *slot(b, lane, id, j) = old[j];
+  return ok;
+}
+
+// A boundary change is applied only at a hit of another boundary, and only if the state is then
+// strictly inside the changed boundary (it never ends up outside D-bar). Controller changes are
+// always safe at a hit: the next segment's controller is chosen after them.
+bool safe_now(const LearnerBatch& b, int lane, int id, const double* vals) {
+  if (kind_of(b, id) == controller_kind) return true;
+  const int i = index_of(b, id), nI = b.shape().n_internal;
+  if (b.hit[static_cast<std::size_t>(lane)] == i) return false;
+  const std::size_t S = static_cast<std::size_t>(b.stride());
+  double g = 0.0;
+  for (int j = 0; j < nI; ++j) {
+    const double d = kind_of(b, id) == angle_kind ? vals[static_cast<std::size_t>(j) * S] : b.normals[b.at(i * nI + j, lane)];
+    g += d * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]);
+  }
+  const double h = kind_of(b, id) == offset_kind ? vals[0] : b.offsets[b.at(i, lane)];
+  const double width = (b.system().upper() - b.system().lower()).maxCoeff();
+  return g - h < -1e-9 * width;
+}
+
+void write(LearnerBatch& b, int lane, int id, const double* vals, std::size_t vstride) {
+  for (int j = 0; j < rows_of(b, id); ++j) *slot(b, lane, id, j) = vals[static_cast<std::size_t>(j) * vstride];
+  if (kind_of(b, id) != offset_kind) rebuild_valid_sets(b, lane);
+}
+
+// Boundaries and controllers used by the last `p` decisions (codes beta * k + xi in the ring).
+void record_members(LearnerBatch& b, int lane) {
+  const int eta = b.shape().eta, k = b.shape().k, R = b.shape().cycle_window;
+  const int p = b.tune_period[static_cast<std::size_t>(lane)];
+  for (int r = 0; r < eta + k; ++r) b.tune_member[b.at(r, lane)] = 0;
+  const long n = b.hits[static_cast<std::size_t>(lane)];
+  for (long t = n - 1; t >= n - p && t >= 0; --t) {
+    const int code = b.cycle_ring[b.at(static_cast<int>(t % R), lane)];
+    if (code < 0) continue;
+    const int s = code / k, a = code % k;
+    if (s >= 1) b.tune_member[b.at(s - 1, lane)] = 1;
+    b.tune_member[b.at(eta + a, lane)] = 1;
+  }
+}
+
+// The last `M` decisions repeat with the cycle's period.
+bool periodic_window(const LearnerBatch& b, int lane, long M) {
+  const int R = b.shape().cycle_window, p = b.tune_period[static_cast<std::size_t>(lane)];
+  const long n = b.hits[static_cast<std::size_t>(lane)];
+  for (long t = n - 1; t >= n - M; --t)
+    if (t - p < 0 || b.cycle_ring[b.at(static_cast<int>(t % R), lane)] !=
+                         b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)])
+      return false;
+  return true;
+}
+
+void set_pending(LearnerBatch& b, int lane, int id, const double* vals) {
+  for (int j = 0; j < rows_of(b, id); ++j) b.tune_pend_val[b.at(j, lane)] = vals[j];
+  b.tune_pend[static_cast<std::size_t>(lane)] = id;
+  b.tune_wait[static_cast<std::size_t>(lane)] = 0;
+}
+void set_pending_revert(LearnerBatch& b, int lane) {
+  const int id = b.tune_param[static_cast<std::size_t>(lane)];
+  double v[8];
+  for (int j = 0; j < rows_of(b, id); ++j) v[j] = b.tune_saved[b.at(j, lane)];
+  set_pending(b, lane, id, v);
+}
+
+// Starts the next trial from the cursor: the first parameter that is enabled, on the cycle, with
+// a step above the minimum and a feasible move (+ first, then -). Infeasible both ways: its step
+// halves. Nothing eligible: idle.
+void next_trial(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const LearnerParams& P = b.params(lane);
+  const int T = n_params(b);
+  double vals[8];
+  for (int c = 0; c < T; ++c) {
+    const int id = (b.tune_cursor[L] + c) % T;
+    if (!enabled(b, lane, id) || !member(b, lane, id)) continue;
+    while (b.tune_delta[b.at(id, lane)] >= P.tune_min_step) {
+      b.tune_param[L] = id;
+      read(b, lane, id, b.tune_saved);
+      for (double sign : {1.0, -1.0}) {
+        if (propose(b, lane, id, sign, vals) && feasible(b, lane, id, vals)) {
+          b.tune_state[L] = sign > 0 ? tune_plus : tune_minus;
+          b.tune_cursor[L] = id;
+          ++b.tune_trials[L];
+          set_pending(b, lane, id, vals);
+          return;
+        }
+      }
+      b.tune_delta[b.at(id, lane)] *= 0.5;
+    }
+  }
+  b.tune_state[L] = tune_idle;
+}
+
+bool try_apply(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const int id = b.tune_pend[L];
+  const double* v = &b.tune_pend_val[b.at(0, lane)];
+  if (!safe_now(b, lane, id, v)) return false;
+  write(b, lane, id, v, static_cast<std::size_t>(b.stride()));
+  b.tune_pend[L] = -1;
+  b.tune_count[L] = 0;
+  // A trial leaves the base values; a revert (or the final one) returns to them.
+  const std::int32_t st = b.tune_state[L];
+  b.tune_dirty[L] = st == tune_plus || st == tune_minus ? 1 : 0;
+  return true;
+}
+
+}  // namespace
+
+bool dbar_inside_box(const LearnerBatch& b, int lane) {
+  const int eta = b.shape().eta, n = b.shape().n_internal;
+  Eigen::MatrixXd A(eta, n);
+  Eigen::VectorXd rhs(eta);
+  for (int i = 0; i < eta; ++i) {
+    double dc = 0.0;
+    for (int j = 0; j < n; ++j) {
+      A(i, j) = b.normals[b.at(i * n + j, lane)];
+      dc += A(i, j) * b.centre[b.at(j, lane)];
+    }
+    rhs[i] = b.offsets[b.at(i, lane)] + dc;
+  }
+  const Eigen::VectorXd& lo = b.system().lower();
+  const Eigen::VectorXd& hi = b.system().upper();
+  const double width = (hi - lo).maxCoeff();
+  const ChebyshevResult inner = chebyshev_centre(A, rhs, width);
+  if (inner.status != LpStatus::optimal || !(inner.radius > 1e-9 * width)) return false;
+  for (int j = 0; j < n; ++j)
+    for (int sg : {1, -1}) {
+      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+      c[j] = sg;
+      const LpResult r = maximize_linear(c, A, rhs);
+      if (r.status != LpStatus::optimal) return false;
+      if (r.value > (sg > 0 ? hi[j] : -lo[j]) + 1e-9 * width) return false;
+    }
+  return true;
+}
+
+bool rebuild_valid_sets(LearnerBatch& b, int lane) {
+  const BatchShape& sh = b.shape();
+  const int eta = sh.eta, k = sh.k, nI = sh.n_internal, words = sh.words();
+  bool all = true;
+  for (int s = 0; s <= eta; ++s) {
+    for (int w = 0; w < words; ++w) b.valid_bits[b.at(s * words + w, lane)] = 0;
+    if (s > 0)
+      for (int w = 0; w < words; ++w) b.inward_bits[b.at((s - 1) * words + w, lane)] = 0;
+    int count = 0;
+    for (int a = 0; a < k; ++a) {
+      bool v = true;
+      if (s > 0) {
+        double dot = 0.0;
+        for (int j = 0; j < nI; ++j)
+          dot += b.normals[b.at((s - 1) * nI + j, lane)] * b.controllers[b.at(a * sh.n_input + j, lane)];
+        v = dot < 0.0;
+        if (v) b.inward_bits[b.at((s - 1) * words + a / 64, lane)] |= std::uint64_t{1} << (a % 64);
+      }
+      b.valid[b.at(s * k + a, lane)] = v ? 1 : 0;
+      if (v) {
+        b.valid_bits[b.at(s * words + a / 64, lane)] |= std::uint64_t{1} << (a % 64);
+        ++count;
+      }
+    }
+    all = all && count > 0;
+  }
+  Learner::rebuild_caches(b, lane);
+  return all;
+}
+
+void begin_tuning(LearnerBatch& b, int lane, int period) {
+  const auto L = static_cast<std::size_t>(lane);
+  const LearnerParams& P = b.params(lane);
+  b.phase[L] = LanePhase::tuning;
+  b.tune_start[L] = b.hits[L];
+  b.tune_period[L] = period;
+  for (int id = 0; id < n_params(b); ++id) b.tune_delta[b.at(id, lane)] = P.tune_step;
+  record_members(b, lane);
+  b.tune_state[L] = tune_base;
+  b.tune_pend[L] = -1;
+  b.tune_count[L] = 0;
+  b.tune_cursor[L] = 0;
+  b.tune_dirty[L] = 0;
+}
+
+void tuning_hit(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const LearnerParams& P = b.params(lane);
+  std::int32_t& st = b.tune_state[L];
+  if (st == tune_finished) return;
+  ++b.tune_count[L];
+  const long p = b.tune_period[L];
+  if (b.tune_pend[L] >= 0) {
+    if (!try_apply(b, lane)) {
+      // A change that finds no safe hit in 8 cycles is given up: an untried trial counts as a
+      // failure; a revert that cannot land makes the current values the base (re-measured).
+      if (++b.tune_wait[L] > 8 * p) {
+        b.tune_pend[L] = -1;
+        b.tune_count[L] = 0;
+        if (st == tune_plus || st == tune_minus) {
+          if (b.tune_dirty[L]) {
+            set_pending_revert(b, lane);
+            st = tune_revert;
+          } else {
+            b.tune_delta[b.at(b.tune_param[L], lane)] *= 0.5;
+            next_trial(b, lane);
+          }
+        } else if (st == tune_final) {
+          st = tune_finished;
+        } else {
+          b.tune_dirty[L] = 0;
+          st = tune_base;
+        }
+      }
+      return;
+    }
+    if (st != tune_plus && st != tune_minus) {
+      if (st == tune_final) st = tune_finished;
+      else if (st == tune_revert) next_trial(b, lane);
+      if (b.tune_pend[L] >= 0) try_apply(b, lane);  // the next trial may land at once
+    }
+    return;
+  }
+  if (st == tune_revert) {  // waiting with nothing pending: a step shrank; look again
+    next_trial(b, lane);
+    if (b.tune_pend[L] >= 0) try_apply(b, lane);
+    return;
+  }
+  if (st != tune_base && st != tune_plus && st != tune_minus) return;
+  const long Sh = cycle_len(b, lane, P.tune_settle_cycles), M = cycle_len(b, lane, P.tune_measure_cycles);
+  const double t = b.t[L], r = b.x[b.at(b.system().reward_row(), lane)];
+  const int nI = b.shape().n_internal;
+  const long c = b.tune_count[L];
+  if (c == Sh) {
+    b.tune_t0[L] = t;
+    b.tune_r0[L] = r;
+  }
+  // Stability: x_I at the same point of the cycle, one cycle apart, at the start and the end of
+  // the measurement. An attracting cycle's distances shrink; an unstable one's grow.
+  auto dist_to_snap = [&](int row0) {
+    double d2 = 0.0;
+    for (int j = 0; j < nI; ++j) {
+      const double d = b.x[b.at(j, lane)] - b.tune_snap[b.at(row0 + j, lane)];
+      d2 += d * d;
+    }
+    return std::sqrt(d2);
+  };
+  auto snap = [&](int row0) {
+    for (int j = 0; j < nI; ++j) b.tune_snap[b.at(row0 + j, lane)] = b.x[b.at(j, lane)];
+  };
+  if (c == Sh) snap(0);
+  if (c == Sh + p) {
+    b.tune_e1[L] = dist_to_snap(0);
+    snap(0);
+  }
+  if (c == Sh + M - p) snap(nI);
+  if (c < Sh + M) return;
+  const double rate = (r - b.tune_r0[L]) / (t - b.tune_t0[L]);
+  const double width = (b.system().upper() - b.system().lower()).maxCoeff();
+  const double e2 = dist_to_snap(nI);
+  const bool stable = e2 < 1e-9 * width || e2 <= P.tune_contraction * b.tune_e1[L];
+  const bool same_period = periodic_window(b, lane, M) && stable;
+  if (st == tune_base) {
+    b.tune_base[L] = rate;
+    next_trial(b, lane);
+  } else if (same_period && rate > b.tune_base[L] + 1e-12) {  // kept
+    const int id = b.tune_param[L];
+    b.tune_base[L] = rate;
+    b.tune_dirty[L] = 0;
+    ++b.tune_accepted[L];
+    double& d = b.tune_delta[b.at(id, lane)];
+    d = std::min(2.0 * d, P.tune_max_step);
+    record_members(b, lane);
+    b.tune_cursor[L] = (id + 1) % n_params(b);
+    next_trial(b, lane);
+  } else {
+    const int id = b.tune_param[L];
+    double vals[8];
+    if (st == tune_plus && propose(b, lane, id, -1.0, vals) && feasible(b, lane, id, vals)) {
+      st = tune_minus;
+      ++b.tune_trials[L];
+      set_pending(b, lane, id, vals);
+    } else {
+      b.tune_delta[b.at(id, lane)] *= 0.5;
+      b.tune_cursor[L] = (id + 1) % n_params(b);
+      set_pending_revert(b, lane);
+      st = tune_revert;
+    }
+  }
+  if (b.tune_pend[L] >= 0) try_apply(b, lane);
+}
+
+bool tuning_finish(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  std::int32_t& st = b.tune_state[L];
+  if (st == tune_finished) return true;
+  if (st == tune_final) return false;
+  if (!b.tune_dirty[L]) {
+    b.tune_pend[L] = -1;
+    st = tune_finished;
+    return true;
+  }
+  set_pending_revert(b, lane);
+  st = tune_final;
+  if (try_apply(b, lane)) {
+    st = tune_finished;
+    return true;
+  }
+  return false;
+}
+
+}  // namespace hybridlearn
