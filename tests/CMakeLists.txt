@@ -14,6 +14,7 @@ add_executable(hybridlearn_tests
   integrators/dopri_test.cpp
   core/trainer_test.cpp
   core/serpent_test.cpp
+  core/tuning_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
 )
