@@ -54,6 +54,7 @@ add_library(hybridlearn
   core/src/sweep_runner.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
+  core/src/tuning.cpp
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
   kernels/src/sincos.cpp
