@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
+#include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/serpent.hpp"
@@ -160,6 +161,11 @@ const std::vector<KeySpec> kLearnerKeys = {
     {"max_cycle_period", Kind::integer}, {"max_hits", Kind::integer},   {"post_convergence_hits", Kind::integer},
     {"eval_burn_in_hits", Kind::integer}, {"eval_hits", Kind::integer}, {"corner_eps", Kind::real},
     {"max_segment_time", Kind::real},
+    // Cycle tuning (modes oriented / adaptive; docs/algorithm.md "Beyond the paper").
+    {"tune_offsets", Kind::boolean},     {"learn_orientation", Kind::boolean}, {"learn_controllers", Kind::boolean},
+    {"tune_after_hits", Kind::integer},  {"tune_step", Kind::real},         {"tune_max_step", Kind::real},
+    {"tune_min_step", Kind::real},       {"tune_settle_cycles", Kind::integer}, {"tune_measure_cycles", Kind::integer},
+    {"tune_contraction", Kind::real},
 };
 const std::vector<KeySpec> kIntegratorKeys = {{"name", Kind::string}, {"rtol", Kind::real}, {"atol", Kind::real}};
 const std::vector<KeySpec> kRootKeys = {{"name", Kind::string}, {"seed", Kind::integer}, {"trials", Kind::integer},
@@ -479,6 +485,16 @@ class Parser {
     int_key("eval_hits", p.eval_hits);
     p.corner_eps = lr.real("corner_eps", p.corner_eps);
     p.max_segment_time = lr.real("max_segment_time", p.max_segment_time);
+    p.tune_offsets = lr.boolean("tune_offsets", p.tune_offsets);
+    p.learn_orientation = lr.boolean("learn_orientation", p.learn_orientation);
+    p.learn_controllers = lr.boolean("learn_controllers", p.learn_controllers);
+    int_key("tune_after_hits", p.tune_after_hits);
+    p.tune_step = lr.real("tune_step", p.tune_step);
+    p.tune_max_step = lr.real("tune_max_step", p.tune_max_step);
+    p.tune_min_step = lr.real("tune_min_step", p.tune_min_step);
+    int_key("tune_settle_cycles", p.tune_settle_cycles);
+    int_key("tune_measure_cycles", p.tune_measure_cycles);
+    p.tune_contraction = lr.real("tune_contraction", p.tune_contraction);
     try {
       validate_params(p);
     } catch (const ValidationError& e) {
@@ -503,10 +519,20 @@ class Parser {
     }
 
     // Build the first trial's problem now: a bad set-up fails here, naming its key, not in a worker.
+    LearningProblem first;
     try {
-      b.make_problem(derive_seed(c.seed, 0));
+      first = b.make_problem(derive_seed(c.seed, 0));
     } catch (const ValidationError& e) {
       rethrow(e, s, "system");
+    }
+    // And one batch lane: the learner checks what needs both (e.g. learn_orientation on a planar system).
+    try {
+      LearnerBatch probe({first}, {p}, {derive_seed(c.seed, 0)});
+    } catch (const ValidationError& e) {
+      std::string culprit = e.culprit();
+      if (culprit.rfind("learner ", 0) == 0 && culprit.find(": ") != std::string::npos)
+        culprit = culprit.substr(culprit.find(": ") + 2);
+      rethrow(ValidationError(culprit, e.reason()), s, "learner");
     }
     pt.system = b.system;
     pt.make_problem = b.make_problem;

@@ -219,8 +219,11 @@ TEST(Tuning, SameResultsForAnyBatchSizeAndThreadCount) {
     src.problem = [setup, seed = src.seed](int i) { return make_brockett_problem(setup, seed(i), testing::brockett()); };
     src.params = [p](int) { return p; };
     const IntegratorFactory f = [] { return std::make_unique<AnalyticIntegrator>(); };
-    const auto a = train_parallel(src, f, ParallelOptions{1, 1, {}});
-    const auto c = train_parallel(src, f, ParallelOptions{2, 8, {}});
+    ParallelOptions serial, parallel;
+    serial.threads = 1, serial.chunk_lanes = 1;
+    parallel.threads = 2, parallel.chunk_lanes = 8;
+    const auto a = train_parallel(src, f, serial);
+    const auto c = train_parallel(src, f, parallel);
     ASSERT_EQ(a.size(), c.size());
     for (std::size_t i = 0; i < a.size(); ++i) {
       EXPECT_EQ(a[i].iterations, c[i].iterations) << mode << " " << i;

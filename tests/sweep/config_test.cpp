@@ -144,6 +144,9 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"trace index out of range", B + "[output]\ntraces = [2]\n", "output.traces: learner 2 does not exist"},
         BadConfig{"trace negative", B + "[output]\ntraces = [-1]\n", "bad.toml:9: output.traces: learner index must be >= 0"},
         BadConfig{"output unknown key", B + "[output]\nplots = true\n", "bad.toml:9: output.plots: unknown key"},
+        BadConfig{"orientation on the serpent", "[system]\nname = \"serpent\"\nlinks = 3\n[learner]\nmode = \"oriented\"\n",
+                  "learner.learn_orientation: needs a planar x_I"},
+        BadConfig{"tune flag not bool", B + "learn_controllers = 1\n", "bad.toml:8: learner.learn_controllers: expected true or false"},
         BadConfig{"wall_time not bool", B + "[output]\nwall_time = 1\n", "output.wall_time: expected true or false"}));
 
 TEST(SweepConfig, MissingFileIsNamed) {
