@@ -84,6 +84,11 @@ SystemBuild build_brockett(const Reader& r) {
   BrockettSetup setup;
   setup.boundaries = to_int(r.integer("boundaries", 4), "boundaries");
   setup.controllers = to_int(r.integer("controllers", 32), "controllers");
+  // Sizes a sweep may ask for (the library itself has no such limits): a typo such as
+  // controllers = 3200000 should be an error, not an out-of-memory kill.
+  if (setup.boundaries > 1024) throw ValidationError("boundaries", "at most 1024 in a sweep, got " + std::to_string(setup.boundaries));
+  if (setup.controllers > 65536)
+    throw ValidationError("controllers", "at most 65536 in a sweep, got " + std::to_string(setup.controllers));
   setup.offset_min = r.real("offset_min", setup.offset_min);
   setup.offset_max = r.real("offset_max", setup.offset_max);
   auto sys = cached<BrockettSystem>(*r.cache, "brockett");
@@ -101,8 +106,10 @@ SystemBuild build_serpent(const Reader& r) {
   setup.controllers = to_int(r.integer("controllers", 21 * static_cast<std::int64_t>(setup.links)), "controllers");
   setup.offset_min_fraction = r.real("offset_min_fraction", setup.offset_min_fraction);
   setup.random_offsets = r.boolean("random_offsets", setup.random_offsets);
-  if (setup.links < 1 || setup.links > 4096)
-    throw ValidationError("links", "must be in [1, 4096], got " + std::to_string(setup.links));
+  if (setup.links < 1 || setup.links > 256)
+    throw ValidationError("links", "must be in [1, 256] in a sweep, got " + std::to_string(setup.links));
+  if (setup.controllers > 65536)
+    throw ValidationError("controllers", "at most 65536 in a sweep, got " + std::to_string(setup.controllers));
   const auto uniform = [&](const char* key, double def) {
     const double v = r.real(key, def);
     return Eigen::VectorXd::Constant(setup.links, v);
@@ -362,7 +369,7 @@ class Parser {
     std::size_t n_points = 1;
     for (const Axis& a : axes) {
       n_points *= a.values.size();
-      if (n_points > 1000000) fail(a.line, "grid." + a.name, "the grid has more than 10^6 points");
+      if (n_points > 10000) fail(a.line, "grid." + a.name, "the grid has more than 10 000 points (split the sweep)");
     }
     if (n_points * static_cast<std::size_t>(c.trials) > static_cast<std::size_t>(INT_MAX))
       fail(0, "trials", "grid points x trials exceeds 2^31 learners");

@@ -1,0 +1,19 @@
+// libFuzzer target: any bytes given to the sweep-config parser either parse or throw a
+// hybridlearn::Error naming the problem; nothing else (no crash, no other exception, no sanitizer
+// report, no hang).
+#include <cstddef>
+#include <cstdint>
+#include <string>
+
+#include "hybridlearn/sweep/config.hpp"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  if (size > 4096) return 0;  // configs are small; long inputs only slow the search
+  const std::string text(reinterpret_cast<const char*>(data), size);
+  try {
+    const hybridlearn::SweepConfig c = hybridlearn::parse_sweep_config_text(text, "fuzz.toml");
+    if (c.learner_count() < 1 || c.config_hash.size() != 16) __builtin_trap();
+  } catch (const hybridlearn::Error&) {
+  }
+  return 0;
+}
