@@ -38,6 +38,7 @@ add_library(hybridlearn
   core/src/polytope.cpp
   core/src/problem.cpp
   core/src/serpent.cpp
+  core/src/scooter.cpp
   core/src/trainer.cpp
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp

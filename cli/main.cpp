@@ -17,6 +17,7 @@
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/serpent.hpp"
+#include "hybridlearn/systems/scooter.hpp"
 #include "simulate.hpp"
 #include "trace_csv.hpp"
 
@@ -30,6 +31,7 @@ struct TrainOptions {
   int controllers = 0;  // 0: the system's default (32 for Brockett, 21 N for the serpent)
   int links = 15;
   std::string drag = "componentwise";
+  std::string direction = "forward";  // scooter: reward +xdot or -xdot
   std::uint64_t seed = 1;
   int trials = 1;
   std::string mode = "value";
@@ -41,6 +43,7 @@ struct TrainOptions {
   int batch = 8;
   long max_hits = 0;  // 0: the system's default
   bool corner_eps_given = false;
+  bool sigma_given = false;  // --sigma-th2 / --sigma-inf2 given (the scooter rescales the defaults)
   hl::LearnerParams params;
 };
 
@@ -78,9 +81,9 @@ hl::IntegratorFactory make_factory(const std::string& name, double rtol, double 
 
 int run_train(TrainOptions o) {
   if (o.trials < 1) throw hl::ValidationError("--trials", "must be at least 1");
-  const bool serpent = o.system == "serpent";
-  if (!serpent && o.system != "brockett")
-    throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett, serpent)");
+  const bool serpent = o.system == "serpent", scooter = o.system == "scooter";
+  if (!serpent && !scooter && o.system != "brockett")
+    throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett, serpent, scooter)");
   hl::LearnerParams p = hl::apply_mode(o.params, o.mode);
   if (serpent) {
     // Serpent defaults: progress per segment as the reward, a budget fit for 9450 pairs.
@@ -88,12 +91,13 @@ int run_train(TrainOptions o) {
     p.max_hits = 200000;
     if (!o.corner_eps_given) p.corner_eps = 0.1;
   }
+  if (scooter && !o.sigma_given) p = hl::scooter_learner_params(p);
   if (o.max_hits > 0) p.max_hits = o.max_hits;
   if (!o.exploration.empty()) p.exploration = hl::parse_exploration(o.exploration);
   if (!o.boundary_step.empty()) p.step = hl::parse_boundary_step(o.boundary_step);
   if (!o.reward.empty()) p.reward = hl::parse_reward(o.reward);
   hl::validate_params(p);
-  if (o.integrator.empty()) o.integrator = serpent ? "dopri" : "analytic";
+  if (o.integrator.empty()) o.integrator = serpent || scooter ? "dopri" : "analytic";
 
   std::function<hl::LearningProblem(std::uint64_t)> make;
   std::vector<hl::ReferenceRate> refs;
@@ -106,6 +110,16 @@ int run_train(TrainOptions o) {
     make = [setup, sys](std::uint64_t s) { return hl::make_serpent_problem(setup, s, sys); };
     shape = "links=" + std::to_string(o.links) + " eta=" + std::to_string(2 * o.links) +
             " k=" + std::to_string(setup.controllers) + " drag=" + o.drag;
+  } else if (scooter) {
+    if (o.direction != "forward" && o.direction != "backward")
+      throw hl::ValidationError("--direction", "must be forward or backward, got '" + o.direction + "'");
+    hl::ScooterSetup setup;
+    setup.boundaries = o.boundaries;
+    setup.direction = o.direction == "forward" ? 1 : -1;
+    auto sys = std::make_shared<const hl::ScooterSystem>(hl::ScooterParams{}, setup.direction);
+    make = [setup, sys](std::uint64_t s) { return hl::make_scooter_problem(setup, s, sys); };
+    refs = sys->references();
+    shape = "direction=" + o.direction + " eta=" + std::to_string(o.boundaries) + " k=8";
   } else {
     auto sys = std::make_shared<const hl::BrockettSystem>();
     hl::BrockettSetup setup;
@@ -163,6 +177,12 @@ int run_train(TrainOptions o) {
     char buf[256];
     std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
     line += buf;
+    if (scooter) {  // rates are in m/s; speeds read better in cm/s
+      std::snprintf(buf, sizeof buf, " m/s = %.3f cm/s, %.1f %% of the %s %.3f cm/s", 100.0 * r.greedy_rate,
+                    100.0 * r.greedy_rate / refs[0].rate, refs[0].name.c_str(), 100.0 * refs[0].rate);
+      line += buf;
+      pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
+    }
     if (refs.size() >= 2) {
       pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
       pct_bound.push_back(100.0 * r.greedy_rate / refs[1].rate);
@@ -176,7 +196,10 @@ int run_train(TrainOptions o) {
     std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %d failed; "
                 "greedy rate %.4f +- %.4f",
                 o.trials, iters.size(), mean_of(iters), not_conv, failed, mean_of(rates), std_of(rates));
-    if (!pct.empty())
+    if (scooter)
+      std::printf(" m/s = %.3f +- %.3f cm/s; %% of the %s %.1f +- %.1f", 100.0 * mean_of(rates), 100.0 * std_of(rates),
+                  refs[0].name.c_str(), mean_of(pct), std_of(pct));
+    else if (!pct.empty())
       std::printf("; %% of sinusoid %.1f +- %.1f; %% of bound %.1f +- %.1f", mean_of(pct), std_of(pct),
                   mean_of(pct_bound), std_of(pct_bound));
     std::printf("\n");
@@ -196,9 +219,11 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   TrainOptions o;
   auto* train = app.add_subcommand("train", "Learn a system with Algorithm 1 and report the greedy policy's rate");
-  train->add_option("--system", o.system, "System to learn: brockett or serpent")
-      ->check(CLI::IsMember({"brockett", "serpent"}))->capture_default_str();
-  train->add_option("--boundaries", o.boundaries, "Brockett: number of decision boundaries eta")->capture_default_str();
+  train->add_option("--system", o.system, "System to learn: brockett, serpent or scooter")
+      ->check(CLI::IsMember({"brockett", "serpent", "scooter"}))->capture_default_str();
+  train->add_option("--direction", o.direction, "Scooter: forward (reward +xdot) or backward (-xdot); rates print in m/s and cm/s")
+      ->check(CLI::IsMember({"forward", "backward"}))->capture_default_str();
+  train->add_option("--boundaries", o.boundaries, "Brockett and scooter: number of decision boundaries eta")->capture_default_str();
   train->add_option("--controllers", o.controllers, "Number of primitive controllers k (default 32 for Brockett, 21 N for the serpent)");
   train->add_option("--links", o.links, "Serpent: number of links N (eta = 2N)")->capture_default_str();
   train->add_option("--drag", o.drag, "Serpent drag reading: componentwise, isotropic, prose or literal (docs/systems.md)")
@@ -221,8 +246,10 @@ int main(int argc, char** argv) {
   train->add_option("--c", o.params.c, "Boundary step size c")->capture_default_str();
   train->add_option("--delta-p", o.params.delta_p, "Boundary probe size |dp|")->capture_default_str();
   train->add_option("--sigma-n2", o.params.sigma_n2, "Variance window sigma_n^2 (updates)")->capture_default_str();
-  train->add_option("--sigma-th2", o.params.sigma_th2, "Exploitation threshold sigma_th^2")->capture_default_str();
-  train->add_option("--sigma-inf2", o.params.sigma_inf2, "Variance of under-visited pairs sigma_inf^2")->capture_default_str();
+  train->add_option("--sigma-th2", o.params.sigma_th2, "Exploitation threshold sigma_th^2 (scooter default: 1e-4 x this, rates in m/s)")
+      ->capture_default_str()->each([&o](const std::string&) { o.sigma_given = true; });
+  train->add_option("--sigma-inf2", o.params.sigma_inf2, "Variance of under-visited pairs sigma_inf^2 (scooter default: 1e-4 x this)")
+      ->capture_default_str()->each([&o](const std::string&) { o.sigma_given = true; });
   train->add_option("--max-hits", o.max_hits, "Learning hits before giving up (default 40000 Brockett, 200000 serpent)");
   train->add_option("--post-hits", o.params.post_convergence_hits, "Learning hits after convergence")->capture_default_str();
   train->add_option("--converge-window", o.params.converge_window, "Exploiting hits that make a limit cycle")->capture_default_str();

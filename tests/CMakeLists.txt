@@ -16,6 +16,7 @@ add_executable(hybridlearn_tests
   core/serpent_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
+  core/scooter_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
@@ -36,6 +37,9 @@ function(cli_fails name regex)
 endfunction()
 cli_test(train_default "converged after [0-9]+ iterations; greedy rate" train)
 cli_test(train_serpent "system=serpent links=3 .*greedy rate" train --system serpent --links 3 --max-hits 3000 --post-hits 100)
+cli_test(train_scooter "system=scooter direction=forward .*greedy rate .* cm/s" train --system scooter --max-hits 3000 --post-hits 100)
+cli_test(train_scooter_backward "system=scooter direction=backward .*greedy rate" train --system scooter --direction backward --max-hits 3000 --post-hits 100)
+cli_fails(unknown_direction "--direction" train --system scooter --direction sideways)
 cli_fails(controllers_not_multiple_of_8 "--controllers: k must be a positive multiple of 8" train --controllers 30)
 cli_fails(too_few_boundaries "--boundaries: .*at least n_I \\+ 1 = 3" train --boundaries 2)
 cli_fails(nan_alpha "alpha: must be in \\(0, 1\\]" train --alpha nan)
