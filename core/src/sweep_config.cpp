@@ -16,6 +16,7 @@
 #include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/systems/scooter.hpp"
 #include "hybridlearn/systems/serpent.hpp"
 
 namespace hybridlearn {
@@ -137,6 +138,28 @@ SystemBuild build_serpent(const Reader& r) {
   return b;
 }
 
+SystemBuild build_scooter(const Reader& r) {
+  ScooterSetup setup;
+  setup.boundaries = to_int(r.integer("boundaries", setup.boundaries), "boundaries");
+  const std::string dir = r.string("direction", "forward");
+  if (dir != "forward" && dir != "backward")
+    throw ValidationError("direction", "expected forward or backward, got '" + dir + "'");
+  setup.direction = dir == "forward" ? +1 : -1;
+  setup.servo_rate = r.real("servo_rate", setup.servo_rate);
+  setup.offset_min_fraction = r.real("offset_min_fraction", setup.offset_min_fraction);
+  setup.random_offsets = r.boolean("random_offsets", setup.random_offsets);
+  if (setup.boundaries > 1024) throw ValidationError("boundaries", "at most 1024 in a sweep, got " + std::to_string(setup.boundaries));
+  auto sys = cached<ScooterSystem>(*r.cache, "scooter/" + dir, ScooterParams{}, setup.direction);
+  SystemBuild b;
+  b.system = sys;
+  b.make_problem = [setup, sys](std::uint64_t seed) { return make_scooter_problem(setup, seed, sys); };
+  b.shape_key = "scooter/" + dir + "/" + std::to_string(setup.boundaries);
+  b.default_integrator = "dopri";
+  // The scooter's rates are ~0.01 m/s: its thresholds are the paper's read in cm/s (docs/systems.md).
+  b.defaults = scooter_learner_params(LearnerParams{});
+  return b;
+}
+
 struct SystemEntry {
   const char* name;
   std::vector<KeySpec> keys;
@@ -154,6 +177,10 @@ const std::vector<SystemEntry>& systems() {
         {"offset_min_fraction", Kind::real}, {"random_offsets", Kind::boolean}, {"length", Kind::real},
         {"mass", Kind::real}, {"drag_coeff", Kind::real}},
        build_serpent},
+      {"scooter",
+       {{"boundaries", Kind::integer}, {"direction", Kind::string}, {"servo_rate", Kind::real},
+        {"offset_min_fraction", Kind::real}, {"random_offsets", Kind::boolean}},
+       build_scooter},
   };
   return list;
 }
@@ -356,7 +383,7 @@ class Parser {
                             " or the tables [system], [learner], [integrator], [output], [grid])");
       }
     }
-    if (!base.count("system.name")) fail(0, "system.name", "missing: the sweep must name a system (brockett or serpent)");
+    if (!base.count("system.name")) fail(0, "system.name", "missing: the sweep must name a system (brockett, serpent or scooter)");
 
     // Coordinate columns: every key path a grid axis sets, in order of first appearance.
     for (const Axis& a : axes)
