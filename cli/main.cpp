@@ -86,6 +86,7 @@ hl::IntegratorFactory make_factory(const std::string& name, double rtol, double 
 
 int run_train(TrainOptions o) {
   if (o.trials < 1) throw hl::ValidationError("--trials", "must be at least 1");
+  if (o.max_hits < 0) throw hl::ValidationError("--max-hits", "must be >= 1 (or 0 for the system's default)");
   const bool serpent = o.system == "serpent", scooter = o.system == "scooter";
   if (!serpent && !scooter && o.system != "brockett")
     throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett, serpent, scooter)");

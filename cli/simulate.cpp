@@ -77,6 +77,11 @@ std::vector<std::vector<double>> read_controls_csv(const std::string& path, int 
 namespace {
 
 Eigen::VectorXd per_link(const std::vector<double>& v, int n, const char* flag) {
+  const bool zero_ok = std::string(flag) == "--coeff";  // no drag on a link is allowed; no length or mass is not
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]) || (zero_ok ? v[i] < 0.0 : v[i] <= 0.0))
+      throw ValidationError(flag, "value " + std::to_string(i + 1) + " is " + std::to_string(v[i]) + ", must be finite and " +
+                                      (zero_ok ? ">= 0" : "> 0"));
   if (v.empty()) return Eigen::VectorXd::Ones(n);
   if (v.size() == 1) return Eigen::VectorXd::Constant(n, v[0]);
   if (static_cast<int>(v.size()) != n)

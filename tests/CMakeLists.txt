@@ -101,3 +101,7 @@ add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
 target_include_directories(hybridlearn_firmware_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/robot/stub_include)
 target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
 gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
+
+# The bad-input table (docs/reliability.md): 70+ commands with one thing wrong each.
+add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
+set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)

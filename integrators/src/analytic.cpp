@@ -12,7 +12,7 @@ namespace hybridlearn {
 void AnalyticIntegrator::run(LearnerBatch& b, HitHandler& handler) {
   const HybridSystem& sys = b.system();
   if (!sys.has_closed_form() || !sys.internal_rate_is_input())
-    throw Error("the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
+    throw ValidationError("--integrator", "the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
                 "' has none (use --integrator cvode)");
   const BatchShape& sh = b.shape();
   const int S = b.stride(), B = b.lanes(), no = sh.n_ode();
