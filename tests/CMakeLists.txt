@@ -82,6 +82,8 @@ cli_fails(sweep_bad_shard "--shard: expected 0 <= I < N, got '3/3'" sweep ${PROJ
 cli_fails(merge_missing "cannot read" merge ${CMAKE_CURRENT_BINARY_DIR}/no_such_sweep)
 add_test(NAME sweep.determinism COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.sh ${HL}
          ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_determinism)
+add_test(NAME sweep.determinism_serpent COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.sh ${HL}
+         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism_serpent.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_determinism_serpent)
 add_test(NAME sweep.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill_resume.sh ${HL}
          ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_kill)
 set_tests_properties(sweep.kill_resume PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)

@@ -305,8 +305,9 @@ class Parser {
     Settings base;
     struct Axis {
       std::string name;
-      int line;
+      int line, column;
       std::vector<Settings> values;  // each: the key paths it sets
+      std::vector<std::pair<std::pair<int, int>, std::string>> paths;  // (line, column) -> key path, as written
     };
     std::vector<Axis> axes;
     for (auto&& [k, v] : root) {
@@ -337,7 +338,7 @@ class Parser {
         const toml::table* t = v.as_table();
         if (!t) fail(line, key, "expected a table [grid], got " + type_name(v));
         for (auto&& [gk, gv] : *t) {
-          Axis axis{std::string(gk.str()), line_of(gv), {}};
+          Axis axis{std::string(gk.str()), line_of(gv), static_cast<int>(gk.source().begin.column), {}, {}};
           const toml::array* a = gv.as_array();
           if (!a || a->empty())
             fail(axis.line, "grid." + axis.name, "expected a non-empty array of values or of inline tables");
@@ -348,9 +349,11 @@ class Parser {
               for (auto&& [ek, ev] : *et) {
                 const std::string path(ek.str());
                 s[path] = Setting{scalar(ev, kind_of_path(path, line_of(ev)), path), line_of(ev)};
+                axis.paths.push_back({{line_of(ev), static_cast<int>(ek.source().begin.column)}, path});
               }
             } else {
               s[axis.name] = Setting{scalar(e, kind_of_path(axis.name, line_of(e)), axis.name), line_of(e)};
+              axis.paths.push_back({{axis.line, axis.column}, axis.name});
             }
             axis.values.push_back(std::move(s));
           }
@@ -385,12 +388,17 @@ class Parser {
     }
     if (!base.count("system.name")) fail(0, "system.name", "missing: the sweep must name a system (brockett, serpent or scooter)");
 
-    // Coordinate columns: every key path a grid axis sets, in order of first appearance.
-    for (const Axis& a : axes)
-      for (const Settings& s : a.values)
-        for (const auto& [path, _] : s)
-          if (std::find(c.coord_names.begin(), c.coord_names.end(), path) == c.coord_names.end())
-            c.coord_names.push_back(path);
+    // TOML tables iterate in key order; the grid's meaning follows the file's order instead.
+    std::stable_sort(axes.begin(), axes.end(), [](const Axis& a, const Axis& b) {
+      return std::pair(a.line, a.column) < std::pair(b.line, b.column);
+    });
+    // Coordinate columns: every key path a grid axis sets, in the order written.
+    for (Axis& a : axes) {
+      std::stable_sort(a.paths.begin(), a.paths.end());
+      for (const auto& [pos, path] : a.paths)
+        if (std::find(c.coord_names.begin(), c.coord_names.end(), path) == c.coord_names.end())
+          c.coord_names.push_back(path);
+    }
 
     // Cartesian product, first axis slowest.
     std::size_t n_points = 1;

@@ -46,6 +46,18 @@ shape = [{"system.boundaries" = 4, "system.controllers" = 32}, {"system.boundari
   EXPECT_EQ(c.points[0].shape_key, c.points[3].shape_key);
 }
 
+TEST(SweepConfig, AxesFollowTheFileNotTheKeyOrder) {
+  const SweepConfig c = parse_sweep_config_text(std::string(kBase) + R"(
+[grid]
+"system.boundaries" = [4, 8]
+"learner.alpha" = [0.5, 0.75, 1.0]
+pair = [{"learner.gamma" = 0.1, "learner.c" = 0.2}]
+)", "o.toml");
+  ASSERT_EQ(c.coord_names, (std::vector<std::string>{"system.boundaries", "learner.alpha", "learner.gamma", "learner.c"}));
+  EXPECT_EQ(c.points[1].coords, (std::vector<std::string>{"4", "0.75", "0.10000000000000001", "0.20000000000000001"}));
+  EXPECT_EQ(c.points[3].coords[0], "8");
+}
+
 TEST(SweepConfig, PerLearnerSeedsAndDefaults) {
   const SweepConfig c = parse_sweep_config_text("seeds = \"per-learner\"\ntrials = 4\n[system]\nname = \"serpent\"\nlinks = 3\n", "s.toml");
   EXPECT_EQ(c.seed_of(3), derive_seed(1, 3));
