@@ -64,6 +64,7 @@ struct Reader {
   const Settings& s;
   std::string section;
   SystemCache* cache = nullptr;
+  const SweepLimits* limits = nullptr;
   bool has(const char* k) const { return s.count(section + "." + k) > 0; }
   const ConfigValue& at(const char* k) const { return s.at(section + "." + k).value; }
   std::int64_t integer(const char* k, std::int64_t def) const { return has(k) ? std::get<std::int64_t>(at(k)) : def; }
@@ -71,6 +72,10 @@ struct Reader {
     if (!has(k)) return def;
     const auto& v = at(k);
     return std::holds_alternative<double>(v) ? std::get<double>(v) : static_cast<double>(std::get<std::int64_t>(v));
+  }
+  void check_size(const char* k, int v, int max) const {
+    if (v > max)
+      throw ValidationError(k, "at most " + std::to_string(max) + " in a sweep (SweepLimits), got " + std::to_string(v));
   }
   bool boolean(const char* k, bool def) const { return has(k) ? std::get<bool>(at(k)) : def; }
   std::string string(const char* k, const std::string& def) const { return has(k) ? std::get<std::string>(at(k)) : def; }
@@ -85,11 +90,8 @@ SystemBuild build_brockett(const Reader& r) {
   BrockettSetup setup;
   setup.boundaries = to_int(r.integer("boundaries", 4), "boundaries");
   setup.controllers = to_int(r.integer("controllers", 32), "controllers");
-  // Sizes a sweep may ask for (the library itself has no such limits): a typo such as
-  // controllers = 3200000 should be an error, not an out-of-memory kill.
-  if (setup.boundaries > 1024) throw ValidationError("boundaries", "at most 1024 in a sweep, got " + std::to_string(setup.boundaries));
-  if (setup.controllers > 65536)
-    throw ValidationError("controllers", "at most 65536 in a sweep, got " + std::to_string(setup.controllers));
+  r.check_size("boundaries", setup.boundaries, r.limits->max_boundaries);
+  r.check_size("controllers", setup.controllers, r.limits->max_controllers);
   setup.offset_min = r.real("offset_min", setup.offset_min);
   setup.offset_max = r.real("offset_max", setup.offset_max);
   auto sys = cached<BrockettSystem>(*r.cache, "brockett");
@@ -107,10 +109,9 @@ SystemBuild build_serpent(const Reader& r) {
   setup.controllers = to_int(r.integer("controllers", 21 * static_cast<std::int64_t>(setup.links)), "controllers");
   setup.offset_min_fraction = r.real("offset_min_fraction", setup.offset_min_fraction);
   setup.random_offsets = r.boolean("random_offsets", setup.random_offsets);
-  if (setup.links < 1 || setup.links > 256)
-    throw ValidationError("links", "must be in [1, 256] in a sweep, got " + std::to_string(setup.links));
-  if (setup.controllers > 65536)
-    throw ValidationError("controllers", "at most 65536 in a sweep, got " + std::to_string(setup.controllers));
+  if (setup.links < 1) throw ValidationError("links", "must be >= 1, got " + std::to_string(setup.links));
+  r.check_size("links", setup.links, r.limits->max_links);
+  r.check_size("controllers", setup.controllers, r.limits->max_controllers);
   const auto uniform = [&](const char* key, double def) {
     const double v = r.real(key, def);
     return Eigen::VectorXd::Constant(setup.links, v);
@@ -148,7 +149,7 @@ SystemBuild build_scooter(const Reader& r) {
   setup.servo_rate = r.real("servo_rate", setup.servo_rate);
   setup.offset_min_fraction = r.real("offset_min_fraction", setup.offset_min_fraction);
   setup.random_offsets = r.boolean("random_offsets", setup.random_offsets);
-  if (setup.boundaries > 1024) throw ValidationError("boundaries", "at most 1024 in a sweep, got " + std::to_string(setup.boundaries));
+  r.check_size("boundaries", setup.boundaries, r.limits->max_boundaries);
   auto sys = cached<ScooterSystem>(*r.cache, "scooter/" + dir, ScooterParams{}, setup.direction);
   SystemBuild b;
   b.system = sys;
@@ -219,7 +220,7 @@ const KeySpec* find_key(const std::vector<KeySpec>& keys, const std::string& k) 
 
 class Parser {
  public:
-  explicit Parser(std::string file) : file_(std::move(file)) {}
+  Parser(std::string file, SweepLimits limits) : file_(std::move(file)), limits_(limits) {}
 
   [[noreturn]] void fail(int line, const std::string& key, const std::string& reason) const {
     throw ConfigError(line > 0 ? file_ + ":" + std::to_string(line) + ": " + key : file_ + ": " + key, reason);
@@ -404,7 +405,8 @@ class Parser {
     std::size_t n_points = 1;
     for (const Axis& a : axes) {
       n_points *= a.values.size();
-      if (n_points > 10000) fail(a.line, "grid." + a.name, "the grid has more than 10 000 points (split the sweep)");
+      if (n_points > static_cast<std::size_t>(limits_.max_points))
+        fail(a.line, "grid." + a.name, "the grid has more than " + std::to_string(limits_.max_points) + " points (split the sweep)");
     }
     if (n_points * static_cast<std::size_t>(c.trials) > static_cast<std::size_t>(INT_MAX))
       fail(0, "trials", "grid points x trials exceeds 2^31 learners");
@@ -487,7 +489,7 @@ class Parser {
     }
     SystemBuild b;
     try {
-      b = entry->build(Reader{s, "system", &cache_});
+      b = entry->build(Reader{s, "system", &cache_, &limits_});
     } catch (const ValidationError& e) {
       rethrow(e, s, "system");
     }
@@ -585,6 +587,7 @@ class Parser {
   }
 
   std::string file_;
+  SweepLimits limits_;
   SystemCache cache_;
 };
 
@@ -617,7 +620,7 @@ std::uint64_t SweepConfig::seed_of(int learner) const {
   return derive_seed(seed, static_cast<std::uint64_t>(index));
 }
 
-SweepConfig parse_sweep_config_text(const std::string& text, const std::string& file) {
+SweepConfig parse_sweep_config_text(const std::string& text, const std::string& file, const SweepLimits& limits) {
   toml::table root;
   try {
     root = toml::parse(text, file);
@@ -629,16 +632,16 @@ SweepConfig parse_sweep_config_text(const std::string& text, const std::string& 
         std::string(k.str()) != "integrator" && std::string(k.str()) != "output" && std::string(k.str()) != "grid")
       throw ConfigError(file + ":" + std::to_string(v.source().begin.line) + ": " + std::string(k.str()),
                         "unknown table (expected [system], [learner], [integrator], [output] or [grid])");
-  return Parser(file).parse(root);
+  return Parser(file, limits).parse(root);
 }
 
-SweepConfig parse_sweep_config(const std::string& path) {
+SweepConfig parse_sweep_config(const std::string& path, const SweepLimits& limits) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path, "cannot read the sweep configuration");
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw ConfigError(path, "read error");
-  return parse_sweep_config_text(ss.str(), path);
+  return parse_sweep_config_text(ss.str(), path, limits);
 }
 
 }  // namespace hybridlearn

@@ -88,10 +88,19 @@ struct SweepConfig {
   std::uint64_t seed_of(int learner) const;
 };
 
+// Largest sizes a sweep may ask for: a typo such as controllers = 3200000 is an error, not an
+// out-of-memory kill. (The library itself has no such limits.)
+struct SweepLimits {
+  int max_boundaries = 1024;
+  int max_controllers = 65536;
+  int max_links = 256;
+  int max_points = 10000;
+};
+
 // Parses and fully validates (every point's problem is built once for its first trial).
-SweepConfig parse_sweep_config(const std::string& path);
+SweepConfig parse_sweep_config(const std::string& path, const SweepLimits& limits = {});
 // The same from text; `file` names it in messages.
-SweepConfig parse_sweep_config_text(const std::string& text, const std::string& file);
+SweepConfig parse_sweep_config_text(const std::string& text, const std::string& file, const SweepLimits& limits = {});
 
 std::string fnv1a_hex(const std::string& bytes);
 
