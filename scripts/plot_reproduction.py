@@ -11,7 +11,6 @@ table1.toml is a new row with no change here).
 import argparse
 import csv
 import json
-import math
 import os
 import statistics
 import sys
@@ -20,6 +19,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 
 DPI = 100
 # The paper's Table I (100 trials): (eta, k) -> (mean iterations, % of optimal mean, sd).
@@ -81,16 +81,6 @@ def group_by_point(rows):
     for r in rows:
         groups.setdefault(int(r["point"]), []).append(r)
     return [groups[k] for k in sorted(groups)]
-
-
-def sweep_wall(manifest):
-    """Seconds between the manifest's started and updated stamps (the last run of the sweep)."""
-    from datetime import datetime
-
-    def parse(s):
-        return datetime.strptime(s, "%Y-%m-%dT%H:%M:%SZ")
-
-    return (parse(manifest["updated"]) - parse(manifest["started"])).total_seconds()
 
 
 def chunk_seconds_per_learner(rows):
@@ -314,7 +304,7 @@ def serpent_sweep(d, figdir, tables):
     pts = group_by_point(rows)
     ns = [int(p[0]["system.links"]) for p in pts]
     lines = ["| N | k | boundaries | seeds | converged | failed | greedy rate, mean ± sd (min … max) | "
-             "forward (> 0) | thread-s per learner |",
+             "forward (> 0) | wall s per learner |",
              "|---|---|---|---|---|---|---|---|---|"]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
     means, sds, costs = [], [], []
@@ -345,8 +335,13 @@ def serpent_sweep(d, figdir, tables):
     a1.set_title("learned gait (frozen greedy evaluation)", fontsize=9)
     a2.plot(ns, costs, "o-", color="tab:red")
     a2.set_yscale("log")
-    a2.set_ylabel("thread-seconds per learner")
-    a2.set_title("cost per learner (200 000 learning hits)", fontsize=9)
+    a2.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
+    a2.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+    for n, c in zip(ns, costs):
+        a2.annotate(f"{c:.1f} s", (n, c), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    a2.set_ylabel("wall s per learner (batch wall ÷ lanes)")
+    hits = statistics.fmean(int(r["learning_hits"]) for r in rows)
+    a2.set_title(f"cost per learner ({hits:.0f} learning hits on average, one thread)", fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(figdir, "serpent_sweep.png"), dpi=DPI)
     plt.close(fig)
@@ -366,7 +361,7 @@ def main():
     ap.add_argument("outdir", nargs="?", default="build/reproduce")
     ap.add_argument("--figures", default="docs/figures")
     ap.add_argument("--tables", default="docs/reproduction_tables.md")
-    ap.add_argument("--only", nargs="*", help="sweep names (default: all in PLOTS)")
+    ap.add_argument("--only", nargs="*", help="sweep names (default: all in PLOTS); tables are then only printed")
     a = ap.parse_args()
     os.makedirs(a.figures, exist_ok=True)
     tables = []
@@ -380,13 +375,16 @@ def main():
             print(f"plot_reproduction: {d}: sweep is {man.get('status')}, plotted as it is", file=sys.stderr)
         PLOTS[name](d, a.figures, tables)
         tables[-1] = (tables[-1][0] + f" — `{man.get('config_file')}`, config {man.get('config_hash')}, "
-                      f"{man.get('threads')} threads, last run {sweep_wall(man):.0f} s", tables[-1][1])
+                      f"git {man.get('git_commit')}", tables[-1][1])
         print(f"plot_reproduction: {name}: {os.path.join(a.figures, name + '.png')}")
     text = ["<!-- Written by scripts/plot_reproduction.py from the sweeps of scripts/reproduce; do not edit. -->", ""]
     for title, lines in tables:
         text += [f"### {title}", ""] + lines + [""]
-    with open(a.tables, "w") as f:
-        f.write("\n".join(text))
+    if a.only:  # a partial run would leave the tables file incomplete: print only
+        print(f"plot_reproduction: --only given, {a.tables} left as it is", file=sys.stderr)
+    else:
+        with open(a.tables, "w") as f:
+            f.write("\n".join(text))
     print("\n".join(text))
 
 

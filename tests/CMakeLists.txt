@@ -95,3 +95,8 @@ add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
 target_include_directories(hybridlearn_firmware_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/robot/stub_include)
 target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
 gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
+
+# scripts/reproduce and its plot script on shrunken copies of examples/sweeps/*.toml (needs matplotlib).
+add_test(NAME reproduce.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduce/reproduce_smoke.sh ${HL}
+         ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/reproduce_smoke)
+set_tests_properties(reproduce.smoke PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(reproduce\\)")
