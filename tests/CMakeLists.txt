@@ -107,3 +107,8 @@ gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
 # The bad-input table (docs/reliability.md): 70+ commands with one thing wrong each.
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)
+
+# scripts/reproduce and its plot script on shrunken copies of examples/sweeps/*.toml (needs matplotlib).
+add_test(NAME reproduce.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduce/reproduce_smoke.sh ${HL}
+         ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/reproduce_smoke)
+set_tests_properties(reproduce.smoke PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(reproduce\\)")
