@@ -112,3 +112,7 @@ set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inpu
 add_test(NAME reproduce.smoke COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/reproduce/reproduce_smoke.sh ${HL}
          ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/reproduce_smoke)
 set_tests_properties(reproduce.smoke PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(reproduce\\)")
+# Not a terminal: plain progress lines on stderr; --resume of a finished sweep runs nothing.
+cli_test(sweep_resume_log "hybridlearn sweep: 12/12 learners done \\(12 resumed\\).*12 learners \\(12 resumed, 0 run\\)"
+         sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml --out ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke --resume)
+set_tests_properties(cli.sweep_resume_log PROPERTIES FIXTURES_REQUIRED sweep_smoke_dir)

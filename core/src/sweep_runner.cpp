@@ -279,6 +279,7 @@ void SweepWriter::flush(const char* status) {
   m["command"] = options_.command_line;
   m["started"] = started_;
   m["updated"] = utc_now();
+  if (std::string(status) != "running") m["finished"] = m["updated"];
   m["status"] = status;
   m["totals"] = {{"done", rows_.size()}, {"resumed", resumed_}, {"failed", failed_}, {"converged", converged_},
                  {"updates_this_run", updates}};
