@@ -56,7 +56,7 @@ target_include_directories(hybridlearn PUBLIC
 target_link_libraries(hybridlearn
   PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
-          TBB::tbb hybridlearn_warnings)
+          TBB::tbb $<BUILD_INTERFACE:hybridlearn_warnings>)  # warnings: not exported
 # -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
 # -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
 #   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
@@ -79,3 +79,23 @@ endif()
 if(HYBRIDLEARN_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# Installation: headers, the library, the CLI and a package config for
+# find_package(hybridlearn 0.1) + hybridlearn::hybridlearn (examples/custom_system uses it).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set(HL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/hybridlearn)
+get_target_property(HL_TYPE hybridlearn TYPE)
+string(COMPARE EQUAL "${HL_TYPE}" STATIC_LIBRARY HYBRIDLEARN_STATIC)  # hybridlearnConfig.cmake.in
+install(TARGETS hybridlearn EXPORT hybridlearnTargets)
+# $ORIGIN: an installed CLI finds a shared libhybridlearn (-DBUILD_SHARED_LIBS=ON) beside it.
+set_target_properties(hybridlearn_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+install(TARGETS hybridlearn_cli)
+install(DIRECTORY core/include/ kernels/include/ integrators/include/ TYPE INCLUDE)
+install(EXPORT hybridlearnTargets NAMESPACE hybridlearn:: DESTINATION ${HL_CMAKE_DIR})
+configure_package_config_file(core/cmake/hybridlearnConfig.cmake.in hybridlearnConfig.cmake
+                              INSTALL_DESTINATION ${HL_CMAKE_DIR})
+# Before 1.0 a minor release may break the API, so 0.1 accepts 0.1.x only.
+write_basic_package_version_file(hybridlearnConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/hybridlearnConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/hybridlearnConfigVersion.cmake
+        DESTINATION ${HL_CMAKE_DIR})
