@@ -1,9 +1,11 @@
 #pragma once
 // Shared test fixtures: reference problems with known answers.
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 
@@ -40,6 +42,17 @@ inline LearningProblem square_problem(double h = 0.5) {
   p.controllers.inputs << 1, 0, 0, 1, -1, 0, 0, -1;
   p.initial_state = Eigen::Vector3d::Zero();
   return p;
+}
+
+// The culprit a ValidationError thrown by f() names, or a marker when f() throws none.
+template <class F>
+std::string culprit_of(F&& f) {
+  try {
+    f();
+  } catch (const ValidationError& e) {
+    return e.culprit();
+  }
+  return "(no ValidationError)";
 }
 
 }  // namespace hybridlearn::testing

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include <cmath>
 #include <memory>
 #include <numbers>
@@ -18,17 +20,10 @@
 namespace hybridlearn {
 namespace {
 
+using testing::culprit_of;
+
 constexpr double kW = kScooterDefaultServoRate;
 
-template <class F>
-std::string culprit_of(F&& f) {
-  try {
-    f();
-  } catch (const ValidationError& e) {
-    return e.culprit();
-  }
-  return "(no ValidationError)";
-}
 
 // Friction that does not care about the sliding direction: mu_+ = mu_-, no digging.
 ScooterParams symmetric_friction() {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "test_util.hpp"
+
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -16,6 +18,8 @@
 namespace hybridlearn {
 namespace {
 
+using testing::culprit_of;
+
 using kernels::SerpentDrag;
 
 std::shared_ptr<const SerpentSystem> serpent(int links, SerpentDrag d = SerpentDrag::componentwise) {
@@ -29,15 +33,6 @@ SerpentSetup setup_for(int links, int k) {
   return s;
 }
 
-template <class F>
-std::string culprit_of(F&& f) {
-  try {
-    f();
-  } catch (const ValidationError& e) {
-    return e.culprit();
-  }
-  return "(no ValidationError)";
-}
 
 TEST(Serpent, Dimensions) {
   const SerpentSystem s(15);
