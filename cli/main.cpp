@@ -49,6 +49,7 @@ struct TrainOptions {
   bool corner_eps_given = false;
   bool list_trials = false;  // print every trial's line, not only up to 20
   bool sigma_given = false;  // --sigma-th2 / --sigma-inf2 given (the scooter rescales the defaults)
+  bool c_given = false;      // --c given (likewise)
   hl::LearnerParams params;
 };
 
@@ -96,7 +97,12 @@ int run_train(TrainOptions o) {
     p.max_hits = 200000;
     if (!o.corner_eps_given) p.corner_eps = 0.1;
   }
-  if (scooter && !o.sigma_given) p = hl::scooter_learner_params(p);
+  if (scooter) {  // the scooter reads the learner's constants in cm/s, except those given
+    const hl::LearnerParams given = p;
+    p = hl::scooter_learner_params(p);
+    if (o.sigma_given) p.sigma_th2 = given.sigma_th2, p.sigma_inf2 = given.sigma_inf2;
+    if (o.c_given) p.c = given.c;
+  }
   if (o.max_hits > 0) p.max_hits = o.max_hits;
   if (!o.exploration.empty()) p.exploration = hl::parse_exploration(o.exploration);
   if (!o.boundary_step.empty()) p.step = hl::parse_boundary_step(o.boundary_step);
@@ -254,7 +260,8 @@ int main(int argc, char** argv) {
   train->add_option("--reward", o.reward, "Segment reward: mean (Brockett default), integral (serpent default) or excess (integral - average rate x duration)");
   train->add_option("--alpha", o.params.alpha, "Learning rate alpha of (10)")->capture_default_str();
   train->add_option("--gamma", o.params.gamma, "Discount gamma of (10)")->capture_default_str();
-  train->add_option("--c", o.params.c, "Boundary step size c")->capture_default_str();
+  train->add_option("--c", o.params.c, "Boundary step size c (scooter default: 1e2 x this, rates in m/s)")
+      ->capture_default_str()->each([&o](const std::string&) { o.c_given = true; });
   train->add_option("--delta-p", o.params.delta_p, "Boundary probe size |dp|")->capture_default_str();
   train->add_option("--sigma-n2", o.params.sigma_n2, "Variance window sigma_n^2 (updates)")->capture_default_str();
   train->add_option("--sigma-th2", o.params.sigma_th2, "Exploitation threshold sigma_th^2 (scooter default: 1e-4 x this, rates in m/s)")

@@ -140,17 +140,21 @@ void validate_scooter_params(const ScooterParams& p) {
     if (!(std::isfinite(p.dig[static_cast<std::size_t>(i)]) && std::abs(p.dig[static_cast<std::size_t>(i)]) < 1.0))
       throw ValidationError(i == 0 ? "scooter.dig[0]" : "scooter.dig[1]",
                             "must be in (-1, 1), got " + std::to_string(p.dig[static_cast<std::size_t>(i)]));
-  if (!(std::isfinite(p.theta_min) && p.theta_min > 0.0))
-    throw ValidationError("scooter.theta_min", "must be in (0, theta_max), got " + std::to_string(p.theta_min));
-  if (!(std::isfinite(p.theta_max) && p.theta_max > p.theta_min && p.theta_max < std::numbers::pi))
-    throw ValidationError("scooter.theta_max", "must be in (theta_min, pi), got " + std::to_string(p.theta_max));
+  for (int i = 0; i < 2; ++i) {
+    const auto I = static_cast<std::size_t>(i);
+    const std::string which = i == 0 ? "[0]" : "[1]";
+    if (!(std::isfinite(p.theta_min[I]) && p.theta_min[I] > 0.0))
+      throw ValidationError("scooter.theta_min" + which, "must be in (0, theta_max), got " + std::to_string(p.theta_min[I]));
+    if (!(std::isfinite(p.theta_max[I]) && p.theta_max[I] > p.theta_min[I] && p.theta_max[I] < std::numbers::pi))
+      throw ValidationError("scooter.theta_max" + which, "must be in (theta_min, pi), got " + std::to_string(p.theta_max[I]));
+  }
   // The geometry must hold everywhere in the servo box: checked on a 41 x 41 grid (the quantities
   // are smooth in theta, and the margins asked for are far above what the grid could miss).
   constexpr int n = 41;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j) {
-      const double tf = p.theta_min + (p.theta_max - p.theta_min) * i / (n - 1);
-      const double tb = p.theta_min + (p.theta_max - p.theta_min) * j / (n - 1);
+      const double tf = p.theta_min[0] + (p.theta_max[0] - p.theta_min[0]) * i / (n - 1);
+      const double tb = p.theta_min[1] + (p.theta_max[1] - p.theta_min[1]) * j / (n - 1);
       double dE = 0.0;
       const double phi = solve_pitch(p, tf, tb, dE);
       const std::string at = " at theta = (" + std::to_string(tf) + ", " + std::to_string(tb) + ")";
@@ -167,7 +171,8 @@ void validate_scooter_params(const ScooterParams& p) {
 }
 
 ScooterSystem::ScooterSystem(ScooterParams p, int direction)
-    : HybridSystem(2, 1, 2, Eigen::Vector2d::Constant(checked(p).theta_min), Eigen::Vector2d::Constant(p.theta_max)),
+    : HybridSystem(2, 1, 2, Eigen::Vector2d(checked(p).theta_min[0], p.theta_min[1]),
+                   Eigen::Vector2d(p.theta_max[0], p.theta_max[1])),
       p_(p),
       direction_(checked_direction(direction)) {}
 
@@ -206,7 +211,11 @@ double scooter_segment_displacement(const ScooterParams& p, double tf, double tb
 }
 
 std::vector<ReferenceRate> scooter_hand_gaits(const ScooterParams& p, double w) {
-  const double lo = p.theta_min, hi = p.theta_max, C = 0.5 * (lo + hi), full = (hi - lo) / w, half = 0.5 * full;
+  const double lf = p.theta_min[0], hf = p.theta_max[0], lb = p.theta_min[1], hb = p.theta_max[1];
+  const double Ff = (hf - lf) / w, Fb = (hb - lb) / w;  // full sweep times
+  // The diamond and the both-together strokes move both servos at once, so they span the smaller
+  // range, centred in the box.
+  const double Cf = 0.5 * (lf + hf), Cb = 0.5 * (lb + hb), W = 0.5 * std::min(hf - lf, hb - lb), half = W / w;
   struct Seg {
     double tf, tb, uf, ub, T;
   };
@@ -218,19 +227,21 @@ std::vector<ReferenceRate> scooter_hand_gaits(const ScooterParams& p, double w) 
     }
     return dx / t;
   };
+  const double Cd = 0.5 * std::numbers::pi;  // the front straight down
   return {
-      {"front up, back swept", rate({{hi, lo, 0, w, full}, {hi, hi, 0, -w, full}})},
-      {"front flat, back swept", rate({{lo, lo, 0, w, full}, {lo, hi, 0, -w, full}})},
-      {"back up, front swept", rate({{lo, hi, w, 0, full}, {hi, hi, -w, 0, full}})},
-      {"back flat, front swept", rate({{lo, lo, w, 0, full}, {hi, lo, -w, 0, full}})},
-      {"both together", rate({{lo, lo, w, w, full}, {hi, hi, -w, -w, full}})},
-      {"both opposed", rate({{lo, hi, w, -w, full}, {hi, lo, -w, w, full}})},
+      {"front up, back swept", rate({{hf, lb, 0, w, Fb}, {hf, hb, 0, -w, Fb}})},
+      {"front straight down, back swept", rate({{Cd, lb, 0, w, Fb}, {Cd, hb, 0, -w, Fb}})},
+      {"front flat, back swept", rate({{lf, lb, 0, w, Fb}, {lf, hb, 0, -w, Fb}})},
+      {"back up, front swept", rate({{lf, hb, w, 0, Ff}, {hf, hb, -w, 0, Ff}})},
+      {"back flat, front swept", rate({{lf, lb, w, 0, Ff}, {hf, lb, -w, 0, Ff}})},
+      {"both together", rate({{Cf - W, Cb - W, w, w, 2 * half}, {Cf + W, Cb + W, -w, -w, 2 * half}})},
+      {"both opposed", rate({{Cf - W, Cb + W, w, -w, 2 * half}, {Cf + W, Cb - W, -w, w, 2 * half}})},
       {"diamond, counter-clockwise",
-       rate({{hi, C, -w, w, half}, {C, hi, -w, -w, half}, {lo, C, w, -w, half}, {C, lo, w, w, half}})},
+       rate({{Cf + W, Cb, -w, w, half}, {Cf, Cb + W, -w, -w, half}, {Cf - W, Cb, w, -w, half}, {Cf, Cb - W, w, w, half}})},
       {"diamond, clockwise",
-       rate({{hi, C, -w, -w, half}, {C, lo, -w, w, half}, {lo, C, w, w, half}, {C, hi, w, -w, half}})},
-      {"box, counter-clockwise", rate({{lo, lo, w, 0, full}, {hi, lo, 0, w, full}, {hi, hi, -w, 0, full}, {lo, hi, 0, -w, full}})},
-      {"box, clockwise", rate({{lo, lo, 0, w, full}, {lo, hi, w, 0, full}, {hi, hi, 0, -w, full}, {hi, lo, -w, 0, full}})},
+       rate({{Cf + W, Cb, -w, -w, half}, {Cf, Cb - W, -w, w, half}, {Cf - W, Cb, w, w, half}, {Cf, Cb + W, w, -w, half}})},
+      {"box, counter-clockwise", rate({{lf, lb, w, 0, Ff}, {hf, lb, 0, w, Fb}, {hf, hb, -w, 0, Ff}, {lf, hb, 0, -w, Fb}})},
+      {"box, clockwise", rate({{lf, lb, 0, w, Fb}, {lf, hb, w, 0, Ff}, {hf, hb, 0, -w, Fb}, {hf, lb, -w, 0, Ff}})},
   };
 }
 
@@ -245,6 +256,7 @@ std::vector<ReferenceRate> ScooterSystem::references() const {
 LearnerParams scooter_learner_params(LearnerParams p) {
   p.sigma_th2 *= 1e-4;
   p.sigma_inf2 *= 1e-4;
+  p.c *= 1e2;
   return p;
 }
 
@@ -264,19 +276,31 @@ LearningProblem make_scooter_problem(const ScooterSetup& setup, std::uint64_t se
                                               std::to_string(setup.servo_rate));
   if (!(std::isfinite(setup.offset_min_fraction) && setup.offset_min_fraction > 0.0 && setup.offset_min_fraction < 1.0))
     throw ValidationError("offset_min_fraction", "must be in (0, 1), got " + std::to_string(setup.offset_min_fraction));
-  const double W = 0.5 * (sp.theta_max - sp.theta_min), C = 0.5 * (sp.theta_max + sp.theta_min);
-  const double hmax = W * brockett_max_offset(setup.boundaries), hmin = setup.offset_min_fraction * hmax;
+  // Brockett's polygon (normals at 2 pi i / eta) drawn in the servo box scaled to [-1, 1]^2 and
+  // mapped back: d~ . ((theta - C) / W) <= h~ is the boundary with normal d = (d~ / W) / |d~ / W| and
+  // offset h = h~ / |d~ / W|. For eta = 4 the normals stay on the axes and each face can reach its
+  // side of the (rectangular) box.
+  const Eigen::Vector2d W(0.5 * (sp.theta_max[0] - sp.theta_min[0]), 0.5 * (sp.theta_max[1] - sp.theta_min[1]));
+  const Eigen::Vector2d C(0.5 * (sp.theta_max[0] + sp.theta_min[0]), 0.5 * (sp.theta_max[1] + sp.theta_min[1]));
+  const double hmax = brockett_max_offset(setup.boundaries), hmin = setup.offset_min_fraction * hmax;
   LearningProblem p;
   p.system = system;
   const double w = setup.servo_rate;
   p.controllers.inputs.resize(8, 2);
   p.controllers.inputs << w, 0, w, w, 0, w, -w, w, -w, 0, -w, -w, 0, -w, w, -w;
-  p.boundaries = BoundarySet::regular_polygon(setup.boundaries, Eigen::Vector2d::Constant(C), hmin, hmax);
-  if (setup.random_offsets) {
-    Rng rng(seed, RngStream::instance);
-    for (int i = 0; i < setup.boundaries; ++i) p.boundaries.offsets[i] = std::max(hmin, rng.uniform(0.0, hmax));
+  p.boundaries = BoundarySet::regular_polygon(setup.boundaries, C, hmin, hmax);
+  Rng rng(seed, RngStream::instance);
+  for (int i = 0; i < setup.boundaries; ++i) {
+    const Eigen::Vector2d d = p.boundaries.normals.row(i).transpose().cwiseQuotient(W);
+    const double scale = 1.0 / d.norm();
+    // Divide (not multiply by scale): an axis normal then comes out exactly (+-1, 0), and zeros
+    // stay exact, so a controller along a boundary stays tangential.
+    p.boundaries.normals.row(i) = (d / d.norm()).transpose();
+    p.boundaries.offset_min[i] = hmin * scale;
+    p.boundaries.offset_max[i] = hmax * scale;
+    p.boundaries.offsets[i] = scale * (setup.random_offsets ? std::max(hmin, rng.uniform(0.0, hmax)) : hmax);
   }
-  p.initial_state = Eigen::Vector3d(C, C, 0.0);
+  p.initial_state = Eigen::Vector3d(C[0], C[1], 0.0);
   p.params.resize(0);
   return p;
 }

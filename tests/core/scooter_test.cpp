@@ -14,6 +14,7 @@
 #include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/integrators/dopri.hpp"
+#include "hybridlearn/systems/brockett.hpp"
 
 namespace hybridlearn {
 namespace {
@@ -50,8 +51,10 @@ TEST(Scooter, Dimensions) {
   EXPECT_TRUE(s.internal_rate_is_input());
   EXPECT_EQ(s.direction(), 1);
   EXPECT_EQ(ScooterSystem({}, -1).direction(), -1);
-  EXPECT_EQ(s.lower()[0], s.params().theta_min);
-  EXPECT_EQ(s.upper()[1], s.params().theta_max);
+  EXPECT_EQ(s.lower()[0], s.params().theta_min[0]);
+  EXPECT_EQ(s.lower()[1], s.params().theta_min[1]);
+  EXPECT_EQ(s.upper()[0], s.params().theta_max[0]);
+  EXPECT_EQ(s.upper()[1], s.params().theta_max[1]);
   EXPECT_EQ(culprit_of([] { ScooterSystem bad({}, 0); }), "--direction");
   EXPECT_EQ(culprit_of([] {
               ScooterParams p;
@@ -65,11 +68,13 @@ TEST(Scooter, Dimensions) {
               ScooterSystem bad(p);
             }),
             "scooter.dig[1]");
-  // A centre of mass far behind the back hinge: the body tips over somewhere in the box.
+  // The front hinge just ahead of the centre of mass and a long front appendage that turns far
+  // back: leaning back, its tip ends up behind the centre of mass and the body tips over.
   EXPECT_EQ(culprit_of([] {
               ScooterParams p;
-              p.back_length = 0.5;
-              p.theta_min = 0.05;
+              p.front_mount = 0.02;
+              p.front_length = 0.1;
+              p.theta_max[0] = 2.8;
               validate_scooter_params(p);
             }),
             "scooter geometry");
@@ -83,7 +88,7 @@ TEST(Scooter, ContactModelBalancesAndDissipates) {
   const double mg = p.mass * p.gravity;
   int slipping = 0;
   for (int n = 0; n < 2000; ++n) {
-    const double tf = r.uniform(p.theta_min, p.theta_max), tb = r.uniform(p.theta_min, p.theta_max);
+    const double tf = r.uniform(p.theta_min[0], p.theta_max[0]), tb = r.uniform(p.theta_min[1], p.theta_max[1]);
     const double uf = r.uniform(-p.max_rate, p.max_rate), ub = r.uniform(-p.max_rate, p.max_rate);
     const ScooterContact c = scooter_contact(p, tf, tb, uf, ub);
     // Both tips at the same height relative to the centre of mass (the ground).
@@ -126,8 +131,8 @@ TEST(Scooter, NoMotionWithoutAppendageMotion) {
   const int lanes = 11, S = 16;
   std::vector<double> x(4 * S), u(2 * S, 0.0), dx(4 * S, 1.0);
   for (int l = 0; l < lanes; ++l) {
-    x[static_cast<std::size_t>(l)] = r.uniform(s.params().theta_min, s.params().theta_max);
-    x[static_cast<std::size_t>(S + l)] = r.uniform(s.params().theta_min, s.params().theta_max);
+    x[static_cast<std::size_t>(l)] = r.uniform(s.params().theta_min[0], s.params().theta_max[0]);
+    x[static_cast<std::size_t>(S + l)] = r.uniform(s.params().theta_min[1], s.params().theta_max[1]);
     x[static_cast<std::size_t>(2 * S + l)] = r.uniform(-1, 1);
   }
   s.flow(lanes, S, x.data(), u.data(), nullptr, dx.data());
@@ -187,36 +192,121 @@ std::vector<Seg> reversed(const std::vector<Seg>& gait) {
   return r;
 }
 
+// The servo box and the diamond through the midpoints of the smaller square, centred in it.
+struct Box {
+  double lf, hf, lb, hb, Cf, Cb, W;
+};
+Box box_of(const ScooterParams& p) {
+  const double lf = p.theta_min[0], hf = p.theta_max[0], lb = p.theta_min[1], hb = p.theta_max[1];
+  return {lf, hf, lb, hb, 0.5 * (lf + hf), 0.5 * (lb + hb), 0.5 * std::min(hf - lf, hb - lb)};
+}
+std::vector<Seg> diamond_of(const Box& b) {
+  const double T = b.W / kW;
+  return {{b.Cf + b.W, b.Cb, -kW, kW, T},
+          {b.Cf, b.Cb + b.W, -kW, -kW, T},
+          {b.Cf - b.W, b.Cb, kW, -kW, T},
+          {b.Cf, b.Cb - b.W, kW, kW, T}};
+}
+// The front held at tf, the back swept over [lo, hi] and back.
+std::vector<Seg> back_sweep(double tf, double lo, double hi) {
+  const double T = (hi - lo) / kW;
+  return {{tf, lo, 0, kW, T}, {tf, hi, 0, -kW, T}};
+}
+
 // Reversing a gait reverses the motion. What is exact, and asserted: with direction-independent
 // friction (mu_+ = mu_-, dig = 0) the force balance is odd, G(-v; -w) = -G(v; w), so the body
 // velocity at the same theta with the opposite input is exactly opposite, and the time-reversed
 // controller sequence gives exactly the opposite displacement (here: the face-midpoint diamond,
-// a loop that moves the body by centimetres). With the default (anisotropic) friction this is not
-// an identity; what holds is the mirror one: reversing the gait *and* swapping mu_+ <-> mu_- and
-// dig -> -dig reverses the displacement. For the default parameters the test also records that a
-// one-appendage sweep ("front held up") keeps its direction when reversed (a ratchet): it is its
-// own time reverse.
+// a loop that moves the body by centimetres). With the default (anisotropic, lean-dependent)
+// friction this is not an identity, and the model is built so that it fails: what holds is the
+// mirror one, reversing the gait *and* swapping mu_+ <-> mu_- and dig -> -dig reverses the
+// displacement (the law is odd under that swap whatever the lean). A one-appendage sweep is its
+// own time reverse and still moves (a ratchet), so for it "reversing reverses" cannot hold; its
+// direction is set by the front's angle instead (FrontAngleSetsTheDirectionOfABackSweep).
 TEST(Scooter, ReversingAGaitReversesTheMotion) {
   const ScooterParams sym = symmetric_friction();
-  const double lo = sym.theta_min, hi = sym.theta_max, C = 0.5 * (lo + hi), T = 0.5 * (hi - lo) / kW;
-  const std::vector<Seg> diamond = {{hi, C, -kW, kW, T}, {C, hi, -kW, -kW, T}, {lo, C, kW, -kW, T}, {C, lo, kW, kW, T}};
+  const std::vector<Seg> diamond = diamond_of(box_of(sym));
   const double fwd = displacement(sym, diamond), back = displacement(sym, reversed(diamond));
   EXPECT_GT(std::abs(fwd), 5e-3);  // > 5 mm per cycle: a real loop gait
   EXPECT_NEAR(back, -fwd, 1e-9 * std::abs(fwd));
 
   const ScooterParams p;
+  const Box bx = box_of(p);
   ScooterParams mirror = p;
   mirror.mu_forward = p.mu_backward;
   mirror.mu_backward = p.mu_forward;
   mirror.dig = {-p.dig[0], -p.dig[1]};
-  for (const auto& gait : {diamond, std::vector<Seg>{{hi, lo, 0, kW, 2 * T}, {hi, hi, 0, -kW, 2 * T}}}) {
+  for (const auto& gait : {diamond_of(bx), back_sweep(bx.hf, bx.lb, bx.hb), back_sweep(bx.lf, bx.lb, bx.hb)}) {
     const double a = displacement(p, gait), b = displacement(mirror, reversed(gait));
     EXPECT_GT(std::abs(a), 1e-3);
     EXPECT_NEAR(b, -a, 1e-9 * std::abs(a));
   }
-  // The back sweep under the front held up: the same sign both ways round.
-  const std::vector<Seg> sweep = {{hi, lo, 0, kW, 2 * T}, {hi, hi, 0, -kW, 2 * T}};
-  EXPECT_GT(displacement(p, sweep) * displacement(p, reversed(sweep)), 0.0);
+  // The back sweep: the same displacement both ways round (it is its own reverse).
+  for (double tf : {bx.lf, bx.hf}) {
+    const std::vector<Seg> sweep = back_sweep(tf, bx.lb, bx.hb);
+    EXPECT_GT(displacement(p, sweep) * displacement(p, reversed(sweep)), 0.0);
+  }
+}
+
+// The paper's two gaits: with the front appendage at a large angle (here past vertical, leaning
+// back) a back-and-forth sweep of the back appendage moves the body forward; with the front laid
+// flat the same sweep moves it backward.
+//
+// Closed form (rate-independent limit eps -> 0). During a stroke the body velocity lies between
+// -w_f and -w_b, and the tip with the larger friction capacity N_i mu_i (mu_i for the way it would
+// slide) sticks. Forward ratchet: on the power stroke (theta_b falling, the tips part) the back
+// sticks, N_b mu_b^- > N_f mu_f^+; on the return (theta_b rising) the front sticks, N_f mu_f^- >
+// N_b mu_b^+. Then the cycle's displacement is -int_power w_b - int_return w_f = the change of the
+// tip separation S = X_f - X_b over the power stroke, S(lo) - S(hi) > 0 (int w_f over a cycle is 0
+// as X_f depends on theta only). Backward ratchet: the inequalities reversed, displacement
+// S(hi) - S(lo) < 0. Asserted: at the front's two extremes the matching inequalities hold all along
+// the sweep, and the quadrature displacement equals the closed form to 1 % (the regularised law
+// creeps below eps; the stick-slip switches are smoothed over ~eps).
+TEST(Scooter, FrontAngleSetsTheDirectionOfABackSweep) {
+  const ScooterParams p;
+  const Box bx = box_of(p);
+  for (const double tf : {bx.hf, bx.lf}) {
+    const bool forward = tf == bx.hf;
+    // The front leans back (tip behind its hinge) when up, forward when flat.
+    const ScooterContact mid = scooter_contact(p, tf, bx.Cb, 0, 0);
+    EXPECT_EQ(mid.tip_x[0] < p.front_mount, forward);
+    for (int k = 0; k <= 40; ++k) {
+      const double tb = bx.lb + (bx.hb - bx.lb) * k / 40.0;
+      // The coefficient in effect at a tip during a stroke at servo rate ub (from the solver).
+      auto mu_at = [&](double ub, int tip) { return scooter_contact(p, tf, tb, 0.0, ub).mu[static_cast<std::size_t>(tip)]; };
+      const ScooterContact c = scooter_contact(p, tf, tb, 0, 0);
+      const double Nf = c.normal[0], Nb = c.normal[1];
+      // The power stroke (u_b < 0): the front slides forward, the back backward, if they slide.
+      const double mf_plus = p.mu_forward[0] * (1.0 + p.dig[0] * std::cos(tf - c.phi));
+      const double mf_minus = p.mu_backward[0] * (1.0 - p.dig[0] * std::cos(tf - c.phi));
+      const double mb_minus = p.mu_backward[1] * (1.0 + p.dig[1] * std::cos(tb + c.phi));
+      const double mb_plus = p.mu_forward[1] * (1.0 - p.dig[1] * std::cos(tb + c.phi));
+      // Cross-check with the solver: the tip that should slip does, with these coefficients.
+      if (forward) {
+        EXPECT_NEAR(mu_at(-kW, 0), mf_plus, 1e-12) << tb;
+        EXPECT_NEAR(mu_at(kW, 1), mb_plus, 1e-12) << tb;
+      } else {
+        EXPECT_NEAR(mu_at(-kW, 1), mb_minus, 1e-12) << tb;
+        EXPECT_NEAR(mu_at(kW, 0), mf_minus, 1e-12) << tb;
+      }
+      if (forward) {
+        EXPECT_GT(Nb * mb_minus, Nf * mf_plus) << tb;
+        EXPECT_GT(Nf * mf_minus, Nb * mb_plus) << tb;
+      } else {
+        EXPECT_GT(Nf * mf_plus, Nb * mb_minus) << tb;
+        EXPECT_GT(Nb * mb_plus, Nf * mf_minus) << tb;
+      }
+    }
+    auto separation = [&](double tb) {
+      const ScooterContact c = scooter_contact(p, tf, tb, 0, 0);
+      return c.tip_x[0] - c.tip_x[1];
+    };
+    const double closed = (forward ? 1.0 : -1.0) * (separation(bx.lb) - separation(bx.hb));
+    const double d = displacement(p, back_sweep(tf, bx.lb, bx.hb));
+    EXPECT_EQ(d > 0.0, forward) << tf;
+    EXPECT_GT(std::abs(closed), 0.02);  // > 2 cm per cycle
+    EXPECT_NEAR(d, closed, 0.01 * std::abs(closed)) << tf;
+  }
 }
 
 // Replays a fixed controller sequence (indices into the problem's controllers) from the problem's
@@ -269,9 +359,11 @@ TEST(Scooter, CvodeAndDopriAgreeOnAReplayedGait) {
   const auto sys = std::make_shared<const ScooterSystem>();
   ScooterSetup st;
   st.random_offsets = false;
-  const LearningProblem prob = make_scooter_problem(st, 1, sys);
+  LearningProblem prob = make_scooter_problem(st, 1, sys);
+  // All four faces as far from the centre as the back's (narrower) range allows: a square.
+  prob.boundaries.offsets.setConstant(prob.boundaries.offset_max[1]);
   // Controllers in angle order: 1 = (w, w), 3 = (-w, w), 5 = (-w, -w), 7 = (w, -w); from the centre,
-  // (w, 0) to the theta_f face, then the diamond, repeated.
+  // (w, 0) to the theta_f face, then the diamond through the square's face midpoints, repeated.
   std::vector<int> seq = {0};
   for (int k = 0; k < 6; ++k)
     for (int a : {3, 5, 7, 1}) seq.push_back(a);
@@ -315,9 +407,19 @@ TEST(Scooter, ProblemShape) {
     for (int b = 0; b < a; ++b) EXPECT_NE(p.controllers.inputs.row(a), p.controllers.inputs.row(b));
   }
   EXPECT_EQ(p.boundaries.size(), 4);
-  const double C = 0.5 * (sys->params().theta_min + sys->params().theta_max);
-  EXPECT_EQ(p.boundaries.centre[0], C);
-  EXPECT_EQ(p.initial_state, Eigen::Vector3d(C, C, 0));
+  const ScooterParams& sp = sys->params();
+  const double Cf = 0.5 * (sp.theta_min[0] + sp.theta_max[0]), Cb = 0.5 * (sp.theta_min[1] + sp.theta_max[1]);
+  EXPECT_EQ(p.boundaries.centre[0], Cf);
+  EXPECT_EQ(p.boundaries.centre[1], Cb);
+  EXPECT_EQ(p.initial_state, Eigen::Vector3d(Cf, Cb, 0));
+  // eta = 4: the Brockett normals stay on the axes, exactly, and each face can reach its own side
+  // of the rectangular servo box (the front's range is wider than the back's).
+  const double hm = brockett_max_offset(4);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(std::abs(p.boundaries.normals(i, i % 2)), 1.0) << i;
+    EXPECT_EQ(p.boundaries.normals(i, 1 - i % 2), 0.0) << i;
+    EXPECT_DOUBLE_EQ(p.boundaries.offset_max[i], hm * 0.5 * (sp.theta_max[i % 2] - sp.theta_min[i % 2])) << i;
+  }
   EXPECT_NO_THROW(validate_problem(p));
   for (int eta : {3, 4, 6, 8}) {
     ScooterSetup st;
@@ -337,18 +439,21 @@ TEST(Scooter, ProblemShape) {
   EXPECT_EQ(culprit_of([] { make_scooter_problem({}, 1, nullptr); }), "system");
 }
 
-// Learning forward converges on 4 seeds to a forward gait: every greedy speed positive and above
-// 25 % of the best hand-designed gait (docs/systems.md measures the mean on 20 seeds).
-TEST(Scooter, LearnsToScootForward) {
-  const auto sys = std::make_shared<const ScooterSystem>();
+// Learning converges on 4 seeds to a gait in the asked direction: every greedy speed (reward
+// rate: +xdot forward, -xdot backward) positive and above 25 % of the best hand-designed gait for
+// that direction (docs/systems.md measures 20 seeds; the learned gaits beat the hand gaits).
+void expect_learns(int direction) {
+  const auto sys = std::make_shared<const ScooterSystem>(ScooterParams{}, direction);
   const double hand = sys->references().at(0).rate;
-  ASSERT_GT(hand, 0.005);
+  ASSERT_GT(hand, 0.01);  // > 1 cm/s either way
+  ScooterSetup st;
+  st.direction = direction;
   std::vector<LearningProblem> probs;
   std::vector<LearnerParams> params;
   std::vector<std::uint64_t> seeds;
   for (int i = 0; i < 4; ++i) {
     seeds.push_back(derive_seed(1, static_cast<std::uint64_t>(i)));
-    probs.push_back(make_scooter_problem(ScooterSetup{}, seeds.back(), sys));
+    probs.push_back(make_scooter_problem(st, seeds.back(), sys));
     params.push_back(scooter_learner_params(LearnerParams{}));
   }
   LearnerBatch b(probs, params, seeds);
@@ -360,6 +465,9 @@ TEST(Scooter, LearnsToScootForward) {
     EXPECT_GT(r.greedy_rate, 0.25 * hand) << r.seed;
   }
 }
+
+TEST(Scooter, LearnsToScootForward) { expect_learns(+1); }
+TEST(Scooter, LearnsToScootBackward) { expect_learns(-1); }
 
 }  // namespace
 }  // namespace hybridlearn

@@ -42,13 +42,16 @@ namespace hybridlearn {
 struct ScooterParams {
   double mass = 0.3;           // body mass m [kg] (box, Arduino, servos, batteries)
   double gravity = 9.81;       // g [m/s^2]
-  double front_mount = 0.08;   // front hinge ahead of the centre of mass [m]
-  double back_mount = 0.10;    // back hinge behind the centre of mass [m] (an 18 cm box)
+  double front_mount = 0.12;   // front hinge ahead of the centre of mass [m]
+  double back_mount = 0.10;    // back hinge behind the centre of mass [m] (a 22 cm box)
   double mount_depth = 0.02;   // both hinges this far below the centre of mass [m]
-  double front_length = 0.08;  // l_f, hinge to tip [m]
+  double front_length = 0.04;  // l_f, hinge to tip [m]
   double back_length = 0.05;   // l_b [m]
-  double theta_min = 0.2;      // servo range of both appendages [rad] (0.2 rad = 11 deg: nearly flat)
-  double theta_max = 1.4;      // [rad] (80 deg: nearly straight down)
+  // Servo ranges, index 0 = front, 1 = back [rad]. The front servo turns past straight down
+  // (pi/2) to 2.0 rad = 115 deg, so its appendage can lean back under the body; the back one stays
+  // between nearly flat (0.2 rad = 11 deg) and nearly straight down (1.4 rad = 80 deg).
+  std::array<double, 2> theta_min{0.2, 0.2};
+  std::array<double, 2> theta_max{2.0, 1.4};
   double max_rate = 6.0;       // servo angular rate limit [rad/s]; controllers must not exceed it
   // Tip friction, index 0 = front tip, 1 = back tip. Coefficient when the tip slides forward
   // (v_i > 0) or backward, times (1 + dig_i sign(v_i) e_i), e_i the horizontal component of the
@@ -58,7 +61,7 @@ struct ScooterParams {
   // direction-neutral, a flat one the most anisotropic. Cardboard on wood: mu ~ 0.4.
   std::array<double, 2> mu_forward{0.4, 0.4};
   std::array<double, 2> mu_backward{0.4, 0.4};
-  std::array<double, 2> dig{0.4, 0.4};  // |dig_i| < 1
+  std::array<double, 2> dig{0.8, 0.3};  // |dig_i| < 1
   double slip_velocity = 1e-4;  // eps of the regularised Coulomb law [m/s] (creep below it)
 };
 
@@ -128,9 +131,11 @@ struct ScooterSetup {
   bool random_offsets = true;  // uniform in (0, h_max), raised to the minimum; false: all at h_max
 };
 
-// The paper's variance thresholds (sigma_th = 0.025, sigma_inf^2 = 100) are for rates of order 1;
-// the scooter's rates are in m/s and of order 0.01, so the defaults read them in cm/s: sigma_th2
-// and sigma_inf2 times 1e-4. Everything else is left as given.
+// The paper's learner constants are for rates of order 1; the scooter's rates are in m/s and of
+// order 0.01, so the scooter reads them in cm/s: sigma_th2 and sigma_inf2 times 1e-4 (variances),
+// and the boundary step c times 1e2 (the step is c times a rate difference, in rad). Without the
+// c rescaling the boundaries barely move (~1e-4 rad per hit), and on 4 of 20 forward seeds the
+// post-convergence hits let the stroke drift into a near-zero wiggle. Everything else is left as given.
 LearnerParams scooter_learner_params(LearnerParams p);
 
 // One learner's problem (seed -> initial offsets, RngStream::instance). Controllers in the order
