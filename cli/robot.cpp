@@ -55,6 +55,8 @@ void add_robot_options(CLI::App& sub, RobotOptions& o) {
   sub.add_option("--alpha", p.alpha, "Learning rate alpha of (10)")->capture_default_str();
   sub.add_option("--gamma", p.gamma, "Discount gamma of (10)")->capture_default_str();
   sub.add_option("--c", p.c, "Boundary step size c")->capture_default_str();
+  sub.add_option("--sigma-th2", p.sigma_th2, "Exploitation threshold sigma_th^2 (rates in distance m/s)")->capture_default_str();
+  sub.add_option("--sigma-inf2", p.sigma_inf2, "Variance of under-visited pairs sigma_inf^2")->capture_default_str();
   sub.add_option("--delta-p", p.delta_p, "Boundary probe size |dp| [rad]")->capture_default_str();
   sub.add_option("--state", o.state, "Save the learner's state here on error, on Ctrl-C and at the end");
   sub.add_option("--resume", o.resume, "Continue from a state saved by --state (same --seed and set-up options)");

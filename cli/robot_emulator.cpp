@@ -7,14 +7,17 @@
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/systems/scooter.hpp"
 
 namespace hybridlearn::cli {
 
 void add_robot_emulator_options(CLI::App& sub, RobotEmulatorOptions& o) {
   robot::EmulatorOptions& e = o.emu;
   sub.add_option("--link", o.link, "Also make this path a symlink to the pty (removed on exit)");
-  sub.add_option("--plant", o.plant, "Simulated robot: brockett (stand-in: n_I = 2 angles, x_E = swept area as the distance)")
-      ->check(CLI::IsMember({"brockett"}))->capture_default_str();
+  sub.add_option("--plant", o.plant, "Simulated robot: brockett (stand-in: n_I = 2 angles, x_E = swept area as the distance) "
+                                     "or scooter (the Section IV-D robot of docs/systems.md, distance = its x [m], "
+                                     "servo positions from the middle of each servo's range)")
+      ->check(CLI::IsMember({"brockett", "scooter"}))->capture_default_str();
   sub.add_option("--dt", e.dt, "Seconds of robot time per status frame")->capture_default_str();
   sub.add_option("--substeps", e.substeps, "RK4 steps per frame")->capture_default_str();
   sub.add_option("--time-scale", e.time_scale, "0: lockstep (each frame waits for the host's reply, faster than real time); "
@@ -35,8 +38,22 @@ int run_robot_emulator(const RobotEmulatorOptions& o) {
   if (!(o.connect_timeout > 0)) throw ValidationError("--connect-timeout", "must be > 0");
   robot::EmulatorOptions e = o.emu;
   e.connect_timeout_ms = static_cast<int>(o.connect_timeout * 1000);
-  std::shared_ptr<const HybridSystem> plant = std::make_shared<const BrockettSystem>();
-  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(plant->n_state());
+  std::shared_ptr<const HybridSystem> plant;
+  Eigen::VectorXd x0;
+  if (o.plant == "scooter") {
+    // Direction-neutral here: the emulator reports the distance, the host picks the sign to reward.
+    auto sc = std::make_shared<const ScooterSystem>();
+    x0 = Eigen::VectorXd::Zero(sc->n_state());
+    for (int j = 0; j < 2; ++j) {
+      const auto J = static_cast<std::size_t>(j);
+      e.servo_zero[J] = 0.5 * (sc->params().theta_min[J] + sc->params().theta_max[J]);
+      x0[j] = e.servo_zero[J];  // both servos start at their centres
+    }
+    plant = sc;
+  } else {
+    plant = std::make_shared<const BrockettSystem>();
+    x0 = Eigen::VectorXd::Zero(plant->n_state());
+  }
   robot::RobotEmulator emu(plant, x0, e);
   robot::Pty pty = robot::open_pty();
   if (!o.link.empty()) {

@@ -90,7 +90,7 @@ if(HYBRIDLEARN_MPI)
            ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)
 endif()
 # The robot link end to end through the two CLI processes (tests/robot/robot_cli.sh).
-foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port)
+foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port scooter)
   add_test(NAME cli.robot.${case}
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/robot_cli.sh ${HL} ${case} ${CMAKE_CURRENT_BINARY_DIR})
   set_tests_properties(cli.robot.${case} PROPERTIES TIMEOUT 90 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)")

@@ -27,8 +27,12 @@ RobotEmulator::RobotEmulator(std::shared_ptr<const HybridSystem> plant, Eigen::V
   p_ = params.size() ? params : Eigen::VectorXd::Zero(std::max(1, sys_->n_params()));
   u_ = Eigen::VectorXd::Zero(2);
   if (!(o_.servo_limit > 0.0)) throw ValidationError("--servo-limit", "must be > 0");
-  lo_ = sys_->lower().head(2).cwiseMax(-o_.servo_limit);
-  hi_ = sys_->upper().head(2).cwiseMin(o_.servo_limit);
+  const Eigen::Vector2d zero(o_.servo_zero[0], o_.servo_zero[1]);
+  if (!zero.allFinite()) throw ValidationError("servo_zero", "must be finite");
+  const Eigen::Vector2d lim = Eigen::Vector2d::Constant(o_.servo_limit);
+  lo_ = sys_->lower().head(2).cwiseMax(zero - lim);
+  hi_ = sys_->upper().head(2).cwiseMin(zero + lim);
+  if (!(lo_.array() < hi_.array()).all()) throw ValidationError("--servo-limit", "no servo range left inside the plant's bounds");
 }
 
 void RobotEmulator::step(double h) {
@@ -100,8 +104,8 @@ EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* s
     f.ts = static_cast<std::uint32_t>(std::llround(t * 1000.0));
     f.cmd = cmd_seq;
     auto milli = [](double v) { return static_cast<std::int32_t>(std::clamp(std::round(v * 1000.0), -2e9, 2e9)); };
-    f.pos1 = milli(x_[0]);
-    f.pos2 = milli(x_[1]);
+    f.pos1 = milli(x_[0] - o_.servo_zero[0]);
+    f.pos2 = milli(x_[1] - o_.servo_zero[1]);
     f.dist = milli(x_[2] + o_.distance_origin);
     for (int j = 0; j < 2; ++j)
       if (x_[j] <= lo_[j] || x_[j] >= hi_[j]) f.flags |= kFlagServoLimit;

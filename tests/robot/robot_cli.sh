@@ -31,6 +31,20 @@ expect() {  # rc regex
   grep -Eq "$2" "$DIR/out" || fail "output does not match /$2/"
 }
 
+# The scooter plant (docs/systems.md): the servo box [-0.6, 0.6]^2 about the servos' centres is
+# front [0.5, 1.7], back [0.2, 1.4] rad; 60 deg/s; the learner's constants read in cm/s as in
+# `train --system scooter`, except sigma_th^2 = 1e-5 (m/s)^2, since the distance comes in whole mm
+# over segments of a few 50 ms frames.
+SCOOTER=(robot --port "$DIR/tty" --servo-min -0.6 --servo-max 0.6 --speed 1.0471975511965976 --seed 1
+         --max-hits 1500 --post-hits 200 --eval-hits 100 --c 10 --sigma-th2 1e-5 --sigma-inf2 0.01
+         --timeout 0.2 --retries 2)
+run_scooter() {  # extra flags...
+  timeout 30 "$HL" "${SCOOTER[@]}" "$@" >"$DIR/out" 2>&1
+  RC=$?
+  wait "$EMU_PID" 2>/dev/null
+  EMU_PID=
+}
+
 case $CASE in
   learn)
     start_emulator; run_robot
@@ -59,6 +73,14 @@ case $CASE in
   stuck_sensor)
     start_emulator --bad-reading-after 200; run_robot
     expect 3 "error: robot: 11 bad readings in a row \(last: the distance sensor reported no echo\)" ;;
+  scooter)  # forward, then backward: each learns a gait of >= 1 cm/s the asked way (seed 1)
+    for dir in +1 -1; do
+      start_emulator --plant scooter; run_scooter --direction $dir
+      expect 0 "learning: converged after .* ([3-9][0-9][0-9]|[0-9]{4,}) learning hits"
+      grep -Eq "greedy rate 0\.0[1-9]" "$DIR/out" || fail "direction $dir: greedy rate below 1 cm/s"
+      grep -q "link: .* 0 corrupt, 0 lost, 0 stale, 0 bad readings, 0 timeouts" "$DIR/out" || fail "a clean link had errors"
+      grep -q "robot-emulator: scooter on" "$DIR/emu" || fail "not the scooter plant"
+    done ;;
   no_port)
     timeout 30 "$HL" robot --port /nonexistent/tty >"$DIR/out" 2>&1; RC=$?
     expect 2 "error: --port: cannot open '/nonexistent/tty'" ;;

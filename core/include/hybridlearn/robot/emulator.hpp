@@ -1,8 +1,9 @@
 #pragma once
 // A simulated robot that speaks docs/robot-protocol.md on a byte channel (the master side of a
 // pty): it steps any hybrid system with n_I = 2 servo angles and m = 2 servo rates (RK4 on its
-// batched flow, one lane, angles clamped to the servo limits) and reports x_I as the servo
-// positions and x_E row 0 as the distance. Faults can be injected to test the host.
+// batched flow, one lane, angles clamped to the servo limits) and reports x_I - servo_zero as the
+// servo positions and x_E row 0 as the distance. Faults can be injected to test the host.
+#include <array>
 #include <atomic>
 #include <memory>
 #include <string>
@@ -25,6 +26,10 @@ struct EmulatorOptions {
   double watchdog = 0.5;        // s of robot time without a command: servos stop (as the firmware)
   double distance_origin = 0.0; // m added to x_E row 0 in the reported distance
   double servo_limit = 0.8;     // rad: the servos stop at +-this (and at the system's bounds), as the firmware
+  // The plant's angle of each servo's centre: reported positions and the +-servo_limit are taken
+  // from it (the protocol's 0 = the servo's centre). 0 for plants whose angles are centred already
+  // (Brockett); the scooter's servo box centre for the scooter.
+  std::array<double, 2> servo_zero{0.0, 0.0};
   // Faults (0: never). Frame numbers count status frames sent, from 1.
   long corrupt_every = 0;       // every N-th frame has a flipped bit (checksum mismatch)
   long bad_reading_every = 0;   // every N-th frame reports "no echo"
