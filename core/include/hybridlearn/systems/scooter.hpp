@@ -57,8 +57,11 @@ struct ScooterParams {
   // (v_i > 0) or backward, times (1 + dig_i sign(v_i) e_i), e_i the horizontal component of the
   // unit vector hinge -> tip (front: cos(theta_f - phi), back: -cos(theta_b + phi)): a tip that
   // slides away from its hinge, the way its appendage leans, digs its cardboard edge in (more
-  // friction); sliding toward the hinge it trails (less). A steep appendage (e_i ~ 0) is
-  // direction-neutral, a flat one the most anisotropic. Cardboard on wood: mu ~ 0.4.
+  // friction); sliding toward the hinge it trails (less). A vertical appendage (e_i ~ 0) is
+  // direction-neutral, a flat one the most anisotropic, and the sign follows the lean: the front
+  // laid flat grips forward sliding, turned past vertical it grips backward sliding. That makes a
+  // back sweep move the body forward with the front up and backward with it flat (docs/systems.md).
+  // dig_f > dig_b so the flat front's pawl beats the back's. Cardboard on wood: mu ~ 0.4.
   std::array<double, 2> mu_forward{0.4, 0.4};
   std::array<double, 2> mu_backward{0.4, 0.4};
   std::array<double, 2> dig{0.8, 0.3};  // |dig_i| < 1
@@ -89,8 +92,9 @@ void validate_scooter_params(const ScooterParams& p);
 
 class ScooterSystem final : public HybridSystem {
  public:
-  // n_I = 2, n_E = 1, m = 2; bounds [theta_min, theta_max]^2. direction: +1 (reward +xdot) or -1
-  // (reward -xdot); anything else throws ValidationError("--direction", ...).
+  // n_I = 2, n_E = 1, m = 2; bounds [theta_min[0], theta_max[0]] x [theta_min[1], theta_max[1]].
+  // direction: +1 (reward +xdot) or -1 (reward -xdot); anything else throws
+  // ValidationError("--direction", ...).
   explicit ScooterSystem(ScooterParams p = {}, int direction = +1);
   std::string_view name() const override { return "scooter"; }
   bool internal_rate_is_input() const override { return true; }
@@ -106,11 +110,11 @@ class ScooterSystem final : public HybridSystem {
   int direction_;
 };
 
-// Hand-designed periodic gaits at servo rate w, over the full box, with their mean xdot [m/s]
-// (not signed by a direction): the paper's "front held up, back swept" and "front flat, back
-// swept" (one appendage still at theta_max / theta_min, the other swept over its range and back),
-// both appendages together (theta_f = theta_b, up then down) and in opposition, and the
-// face-midpoint diamond in both senses. Computed by quadrature: under a constant input theta is
+// Hand-designed periodic gaits at servo rate w, with their mean xdot [m/s] (not signed by a
+// direction): the paper's "front held up, back swept" and "front flat, back swept" (one appendage
+// still at theta_max / theta_min, the other swept over its range and back; also the front straight
+// down), the full box in both senses, and, over the square of the smaller range centred in the
+// box, both appendages together and in opposition and the face-midpoint diamond in both senses. Computed by quadrature: under a constant input theta is
 // linear in t and xdot depends on theta and u only, so a segment's displacement is an integral.
 std::vector<ReferenceRate> scooter_hand_gaits(const ScooterParams& p, double w);
 
@@ -122,11 +126,11 @@ double scooter_segment_displacement(const ScooterParams& p, double theta_f, doub
 inline constexpr double kScooterDefaultServoRate = 1.0471975511965976;  // 60 deg/s [rad/s]
 
 struct ScooterSetup {
-  int boundaries = 4;                          // eta; normals at 2 pi i / eta (as Brockett)
+  int boundaries = 4;                          // eta; normals at 2 pi i / eta (as Brockett) in the box scaled to a square
   int direction = +1;                          // must match the system's
   double servo_rate = kScooterDefaultServoRate;  // w [rad/s]: controllers {-w, 0, w}^2 \ {(0, 0)}
   // Offsets are measured from the box centre; they stay in [offset_min_fraction, 1] x h_max, h_max
-  // the largest that keeps the regular eta-gon inside the servo box (the half-width for eta = 4).
+  // the largest that keeps the (mapped) eta-gon inside the servo box (each face's half-width for eta = 4).
   double offset_min_fraction = 0.05;
   bool random_offsets = true;  // uniform in (0, h_max), raised to the minimum; false: all at h_max
 };
