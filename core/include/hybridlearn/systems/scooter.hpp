@@ -42,23 +42,29 @@ namespace hybridlearn {
 struct ScooterParams {
   double mass = 0.3;           // body mass m [kg] (box, Arduino, servos, batteries)
   double gravity = 9.81;       // g [m/s^2]
-  double front_mount = 0.08;   // front hinge ahead of the centre of mass [m]
-  double back_mount = 0.10;    // back hinge behind the centre of mass [m] (an 18 cm box)
+  double front_mount = 0.12;   // front hinge ahead of the centre of mass [m]
+  double back_mount = 0.10;    // back hinge behind the centre of mass [m] (a 22 cm box)
   double mount_depth = 0.02;   // both hinges this far below the centre of mass [m]
-  double front_length = 0.08;  // l_f, hinge to tip [m]
+  double front_length = 0.04;  // l_f, hinge to tip [m]
   double back_length = 0.05;   // l_b [m]
-  double theta_min = 0.2;      // servo range of both appendages [rad] (0.2 rad = 11 deg: nearly flat)
-  double theta_max = 1.4;      // [rad] (80 deg: nearly straight down)
+  // Servo ranges, index 0 = front, 1 = back [rad]. The front servo turns past straight down
+  // (pi/2) to 2.0 rad = 115 deg, so its appendage can lean back under the body; the back one stays
+  // between nearly flat (0.2 rad = 11 deg) and nearly straight down (1.4 rad = 80 deg).
+  std::array<double, 2> theta_min{0.2, 0.2};
+  std::array<double, 2> theta_max{2.0, 1.4};
   double max_rate = 6.0;       // servo angular rate limit [rad/s]; controllers must not exceed it
   // Tip friction, index 0 = front tip, 1 = back tip. Coefficient when the tip slides forward
   // (v_i > 0) or backward, times (1 + dig_i sign(v_i) e_i), e_i the horizontal component of the
   // unit vector hinge -> tip (front: cos(theta_f - phi), back: -cos(theta_b + phi)): a tip that
   // slides away from its hinge, the way its appendage leans, digs its cardboard edge in (more
-  // friction); sliding toward the hinge it trails (less). A steep appendage (e_i ~ 0) is
-  // direction-neutral, a flat one the most anisotropic. Cardboard on wood: mu ~ 0.4.
+  // friction); sliding toward the hinge it trails (less). A vertical appendage (e_i ~ 0) is
+  // direction-neutral, a flat one the most anisotropic, and the sign follows the lean: the front
+  // laid flat grips forward sliding, turned past vertical it grips backward sliding. That makes a
+  // back sweep move the body forward with the front up and backward with it flat (docs/systems.md).
+  // dig_f > dig_b so the flat front's pawl beats the back's. Cardboard on wood: mu ~ 0.4.
   std::array<double, 2> mu_forward{0.4, 0.4};
   std::array<double, 2> mu_backward{0.4, 0.4};
-  std::array<double, 2> dig{0.4, 0.4};  // |dig_i| < 1
+  std::array<double, 2> dig{0.8, 0.3};  // |dig_i| < 1
   double slip_velocity = 1e-4;  // eps of the regularised Coulomb law [m/s] (creep below it)
 };
 
@@ -86,8 +92,9 @@ void validate_scooter_params(const ScooterParams& p);
 
 class ScooterSystem final : public HybridSystem {
  public:
-  // n_I = 2, n_E = 1, m = 2; bounds [theta_min, theta_max]^2. direction: +1 (reward +xdot) or -1
-  // (reward -xdot); anything else throws ValidationError("--direction", ...).
+  // n_I = 2, n_E = 1, m = 2; bounds [theta_min[0], theta_max[0]] x [theta_min[1], theta_max[1]].
+  // direction: +1 (reward +xdot) or -1 (reward -xdot); anything else throws
+  // ValidationError("--direction", ...).
   explicit ScooterSystem(ScooterParams p = {}, int direction = +1);
   std::string_view name() const override { return "scooter"; }
   bool internal_rate_is_input() const override { return true; }
@@ -103,11 +110,11 @@ class ScooterSystem final : public HybridSystem {
   int direction_;
 };
 
-// Hand-designed periodic gaits at servo rate w, over the full box, with their mean xdot [m/s]
-// (not signed by a direction): the paper's "front held up, back swept" and "front flat, back
-// swept" (one appendage still at theta_max / theta_min, the other swept over its range and back),
-// both appendages together (theta_f = theta_b, up then down) and in opposition, and the
-// face-midpoint diamond in both senses. Computed by quadrature: under a constant input theta is
+// Hand-designed periodic gaits at servo rate w, with their mean xdot [m/s] (not signed by a
+// direction): the paper's "front held up, back swept" and "front flat, back swept" (one appendage
+// still at theta_max / theta_min, the other swept over its range and back; also the front straight
+// down), the full box in both senses, and, over the square of the smaller range centred in the
+// box, both appendages together and in opposition and the face-midpoint diamond in both senses. Computed by quadrature: under a constant input theta is
 // linear in t and xdot depends on theta and u only, so a segment's displacement is an integral.
 std::vector<ReferenceRate> scooter_hand_gaits(const ScooterParams& p, double w);
 
@@ -119,18 +126,20 @@ double scooter_segment_displacement(const ScooterParams& p, double theta_f, doub
 inline constexpr double kScooterDefaultServoRate = 1.0471975511965976;  // 60 deg/s [rad/s]
 
 struct ScooterSetup {
-  int boundaries = 4;                          // eta; normals at 2 pi i / eta (as Brockett)
+  int boundaries = 4;                          // eta; normals at 2 pi i / eta (as Brockett) in the box scaled to a square
   int direction = +1;                          // must match the system's
   double servo_rate = kScooterDefaultServoRate;  // w [rad/s]: controllers {-w, 0, w}^2 \ {(0, 0)}
   // Offsets are measured from the box centre; they stay in [offset_min_fraction, 1] x h_max, h_max
-  // the largest that keeps the regular eta-gon inside the servo box (the half-width for eta = 4).
+  // the largest that keeps the (mapped) eta-gon inside the servo box (each face's half-width for eta = 4).
   double offset_min_fraction = 0.05;
   bool random_offsets = true;  // uniform in (0, h_max), raised to the minimum; false: all at h_max
 };
 
-// The paper's variance thresholds (sigma_th = 0.025, sigma_inf^2 = 100) are for rates of order 1;
-// the scooter's rates are in m/s and of order 0.01, so the defaults read them in cm/s: sigma_th2
-// and sigma_inf2 times 1e-4. Everything else is left as given.
+// The paper's learner constants are for rates of order 1; the scooter's rates are in m/s and of
+// order 0.01, so the scooter reads them in cm/s: sigma_th2 and sigma_inf2 times 1e-4 (variances),
+// and the boundary step c times 1e2 (the step is c times a rate difference, in rad). Without the
+// c rescaling the boundaries barely move (~1e-4 rad per hit), and on 4 of 20 forward seeds the
+// post-convergence hits let the stroke drift into a near-zero wiggle. Everything else is left as given.
 LearnerParams scooter_learner_params(LearnerParams p);
 
 // One learner's problem (seed -> initial offsets, RngStream::instance). Controllers in the order
