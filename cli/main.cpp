@@ -254,6 +254,9 @@ int main(int argc, char** argv) {
   train->add_option("--boundary-step", o.boundary_step, "Override the mode's boundary step: local, literal or frozen");
   train->add_option("--reward", o.reward, "Segment reward: mean (Brockett default), integral (serpent default) or excess (integral - average rate x duration)");
   train->add_option("--alpha", o.params.alpha, "Learning rate alpha of (10)")->capture_default_str();
+  train->add_option("--alpha-decay", o.params.alpha_decay,
+                    "Pair visits tau: the n-th update of a pair uses alpha / (1 + n / tau) (0: constant alpha)")
+      ->capture_default_str();
   train->add_option("--gamma", o.params.gamma, "Discount gamma of (10)")->capture_default_str();
   train->add_option("--c", o.params.c, "Boundary step size c")->capture_default_str();
   train->add_option("--delta-p", o.params.delta_p, "Boundary probe size |dp|")->capture_default_str();

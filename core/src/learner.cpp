@@ -416,8 +416,9 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
   const int s = b.beta[L], a = b.xi[L];
   const int pair = s * k + a;
   double& qsa = b.q[b.at(pair, lane)];
-  qsa += P.alpha * (seg_reward + P.gamma * b.vmax[b.at(s_next, lane)] - qsa);
   const std::int32_t cnt = b.q_count[b.at(pair, lane)]++;
+  const double alpha = P.alpha_decay > 0.0 ? P.alpha / (1.0 + cnt / P.alpha_decay) : P.alpha;
+  qsa += alpha * (seg_reward + P.gamma * b.vmax[b.at(s_next, lane)] - qsa);
   b.q_hist[b.at(pair * W + cnt % W, lane)] = qsa;
   if (cnt + 1 == W) --b.undertried[b.at(s, lane)];  // a is always valid at s: it was chosen there
   b.pair_var[b.at(pair, lane)] = pair_variance(b, lane, s, a);

@@ -69,6 +69,8 @@ void check(bool ok, const char* name, const std::string& rule, double v) {
 
 void validate_params(const LearnerParams& p) {
   check(std::isfinite(p.alpha) && p.alpha > 0 && p.alpha <= 1, "alpha", "must be in (0, 1]", p.alpha);
+  check(std::isfinite(p.alpha_decay) && p.alpha_decay >= 0, "alpha_decay", "must be finite and >= 0 (0: constant alpha)",
+        p.alpha_decay);
   check(std::isfinite(p.gamma) && p.gamma >= 0 && p.gamma < 1, "gamma", "must be in [0, 1)", p.gamma);
   check(std::isfinite(p.c) && p.c >= 0, "c", "must be finite and >= 0", p.c);
   check(std::isfinite(p.delta_p) && p.delta_p > 0, "delta_p", "must be finite and > 0", p.delta_p);

@@ -196,6 +196,7 @@ const std::vector<KeySpec> kLearnerKeys = {
     {"max_cycle_period", Kind::integer}, {"max_hits", Kind::integer},   {"post_convergence_hits", Kind::integer},
     {"eval_burn_in_hits", Kind::integer}, {"eval_hits", Kind::integer}, {"corner_eps", Kind::real},
     {"max_segment_time", Kind::real},
+    {"alpha_decay", Kind::real},  // beyond the paper: per-pair decaying learning rate (docs/algorithm.md)
     // Cycle tuning (modes oriented / adaptive; docs/algorithm.md "Beyond the paper").
     {"tune_offsets", Kind::boolean},     {"learn_orientation", Kind::boolean}, {"learn_controllers", Kind::boolean},
     {"tune_after_hits", Kind::integer},  {"tune_step", Kind::real},         {"tune_max_step", Kind::real},
@@ -515,6 +516,7 @@ class Parser {
       field = static_cast<F>(v);
     };
     p.alpha = lr.real("alpha", p.alpha);
+    p.alpha_decay = lr.real("alpha_decay", p.alpha_decay);
     p.gamma = lr.real("gamma", p.gamma);
     p.c = lr.real("c", p.c);
     p.delta_p = lr.real("delta_p", p.delta_p);

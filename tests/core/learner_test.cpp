@@ -5,6 +5,7 @@
 #include <cmath>
 #include <map>
 
+#include "hybridlearn/core/error.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "test_util.hpp"
 
@@ -84,6 +85,70 @@ TEST(Learner, ExcessRewardSubtractsTheAverageRateTimesDuration) {
   L.on_hits(b, std::span<const int>(&lane, 1));
   // average rate so far 0.1 / 1 = 0.1; R = 0.4 - 0.1 * 2 = 0.2
   EXPECT_NEAR(Q(b, 1, 2), 0.75 * 0.2, 1e-15);
+}
+
+TEST(Learner, AlphaDecayUsesThePairsUpdateCount) {
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  p.alpha_decay = 2.0;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  Q(b, 1, 2) = 0.1;
+  Q(b, 3, 0) = 0.8;
+  set_history(b, 1, 2, {0.1, 0.1, 0.1, 0.1, 0.1, 0.1});  // 6 earlier updates of (1, 3)
+  place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner::rebuild_caches(b, 0);
+  Learner L;
+  const int lane = 0;
+  L.on_hits(b, std::span<const int>(&lane, 1));
+  // alpha = 0.75 / (1 + 6 / 2) = 0.1875; target 0.2 + 0.25 * 0.8 = 0.4: Q = 0.1 + 0.1875 * 0.3
+  EXPECT_NEAR(Q(b, 1, 2), 0.15625, 1e-15);
+  EXPECT_EQ(b.q_count[b.at(1 * 4 + 2, 0)], 7);
+  // A pair's first update uses alpha itself (the UpdateTen number).
+  LearnerBatch c = one_lane(testing::square_problem(0.5), p);
+  Q(c, 1, 2) = 0.1;
+  Q(c, 3, 0) = 0.8;
+  place_hit(c, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
+  Learner::rebuild_caches(c, 0);
+  L.on_hits(c, std::span<const int>(&lane, 1));
+  EXPECT_NEAR(Q(c, 1, 2), 0.325, 1e-15);
+}
+
+TEST(Learner, AlphaDecayOneWithAlphaOneIsTheRunningMean) {
+  // alpha_n = 1 / (n + 1) and gamma = 0: Q(s, a) is the plain mean of the rewards it has seen.
+  LearnerParams p;
+  p.step = BoundaryStep::frozen;
+  p.reward = RewardKind::segment_integral;
+  p.alpha = 1.0;
+  p.alpha_decay = 1.0;
+  p.gamma = 0.0;
+  LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+  Learner L;
+  const int lane = 0;
+  const double rewards[] = {0.4, 1.0, -0.3, 2.5, 0.7};
+  double sum = 0.0;
+  int n = 0;
+  for (double r : rewards) {
+    place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.0, r);
+    L.on_hits(b, std::span<const int>(&lane, 1));
+    sum += r;
+    ++n;
+    EXPECT_NEAR(Q(b, 1, 2), sum / n, 1e-14) << n;
+  }
+}
+
+TEST(Learner, AlphaDecayMustBeFiniteAndNonNegative) {
+  LearnerParams p;
+  p.alpha_decay = -1.0;
+  try {
+    validate_params(p);
+    FAIL();
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.culprit(), "alpha_decay");
+  }
+  p.alpha_decay = std::nan("");
+  EXPECT_THROW(validate_params(p), ValidationError);
+  p.alpha_decay = 0.0;
+  EXPECT_NO_THROW(validate_params(p));
 }
 
 TEST(Learner, VarianceWindowUnderVisitedPairsGetSigmaInf) {

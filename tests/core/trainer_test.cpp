@@ -85,6 +85,24 @@ TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
   for (const auto& r : r1) EXPECT_FALSE(r.failed) << r.failure;
 }
 
+TEST(TrainParallel, SerpentWithAlphaDecayIsDeterministic) {
+  LearnerSource src = serpent_source(7, 3);
+  const LearnerParams base = src.params(0);
+  LearnerParams p = base;
+  p.alpha_decay = 3.0;
+  src.params = [p](int) { return p; };
+  const IntegratorFactory f = [] { return std::make_unique<BatchedDopriIntegrator>(); };
+  const auto r1 = train_parallel(src, f, opts(1, 7));
+  const auto r2 = train_parallel(src, f, opts(2, 3));
+  expect_same(r1, r2);
+  // The option changes the learning (else this test would not see it).
+  src.params = [base](int) { return base; };
+  const auto r0 = train_parallel(src, f, opts(2, 3));
+  bool differs = false;
+  for (std::size_t i = 0; i < r0.size(); ++i) differs = differs || r0[i].greedy_rate != r1[i].greedy_rate;
+  EXPECT_TRUE(differs);
+}
+
 TEST(TrainParallel, ProgressReportsEveryLearner) {
   const LearnerSource src = brockett_source(10);
   int last = 0;

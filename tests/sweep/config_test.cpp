@@ -68,6 +68,16 @@ TEST(SweepConfig, PerLearnerSeedsAndDefaults) {
   EXPECT_EQ(c.batch, 8);
 }
 
+TEST(SweepConfig, AlphaDecayIsALearnerKeyAndAGridAxis) {
+  const SweepConfig c = parse_sweep_config_text(std::string(kBase) + "alpha_decay = 3\n[grid]\n\"learner.alpha_decay\" = [0, 2.5]\n",
+                                                "d.toml");
+  ASSERT_EQ(c.points.size(), 2u);
+  EXPECT_EQ(c.points[0].params.alpha_decay, 0.0);
+  EXPECT_EQ(c.points[1].params.alpha_decay, 2.5);
+  EXPECT_EQ(parse_sweep_config_text(std::string(kBase) + "alpha_decay = 3\n", "d.toml").points[0].params.alpha_decay, 3.0);
+  EXPECT_EQ(parse_sweep_config_text(kBase, "d.toml").points[0].params.alpha_decay, 0.0);  // default: constant alpha
+}
+
 TEST(SweepConfig, HashIgnoresBatchAndOutputButNotParameters) {
   const std::string a = std::string(kBase);
   const SweepConfig c1 = parse_sweep_config_text(a, "a.toml");
@@ -114,6 +124,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"inf gamma", B + "gamma = inf\n", "bad.toml:8: learner.gamma: must be in [0, 1)"},
         BadConfig{"negative c", B + "c = -1.0\n", "learner.c: must be finite and >= 0"},
         BadConfig{"zero delta_p", B + "delta_p = 0\n", "learner.delta_p: must be finite and > 0"},
+        BadConfig{"negative alpha_decay", B + "alpha_decay = -2\n", "bad.toml:8: learner.alpha_decay: must be finite and >= 0"},
         BadConfig{"window too small", B + "sigma_n2 = 1\n", "learner.sigma_n2"},
         BadConfig{"eval_hits zero", B + "eval_hits = 0\n", "learner.eval_hits: must be >= 1"},
         BadConfig{"max_hits huge", B + "converge_window = 99999999999\n", "learner.converge_window: integer out of range"},

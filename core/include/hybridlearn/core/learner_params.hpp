@@ -36,6 +36,10 @@ enum class RewardKind : std::uint8_t {
 
 struct LearnerParams {
   double alpha = 0.75;            // learning rate of (10)
+  // Beyond the paper: a pair's n-th update (n = 0, 1, ...) uses alpha / (1 + n / alpha_decay), so
+  // Q(s, a) settles to an average of its noisy targets and V(s)'s variance shrinks (the serpent's
+  // reward depends on the joints and velocity the boundary was hit with). 0: constant alpha.
+  double alpha_decay = 0.0;
   double gamma = 0.25;            // discount of (10)
   double c = 0.1;                 // boundary step size
   double delta_p = 0.02;          // boundary probe size |dp| (the paper leaves it open)
