@@ -158,7 +158,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
       return shape_id.at(c.points[static_cast<std::size_t>(c.point_of(a))].shape_key) <
              shape_id.at(c.points[static_cast<std::size_t>(c.point_of(b))].shape_key);
     });
-    const SweepPoint& first = c.points[static_cast<std::size_t>(c.point_of(idx.front()))];
+    const IntegratorSpec& spec = c.points[static_cast<std::size_t>(c.point_of(idx.front()))].integrator;
     LearnerSource src;
     src.count = static_cast<int>(idx.size());
     src.problem = [&](int j) {
@@ -200,9 +200,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
         }
       }
     };
-    (void)first;
-    train_parallel(src, make_integrator_factory(c.points[static_cast<std::size_t>(c.point_of(idx.front()))].integrator),
-                   po);
+    train_parallel(src, make_integrator_factory(spec), po);
     if (cancel && cancel->load()) return;
   }
 }
