@@ -92,11 +92,10 @@ int run_train(TrainOptions o) {
   if (!serpent && !scooter && o.system != "brockett")
     throw hl::ValidationError("--system", "unknown system '" + o.system + "' (available: brockett, serpent, scooter)");
   hl::LearnerParams p = hl::apply_mode(o.params, o.mode);
-  if (serpent) {
-    // Serpent defaults: progress per segment as the reward, a budget fit for 9450 pairs.
-    p.reward = hl::RewardKind::segment_integral;
-    p.max_hits = 200000;
-    if (!o.corner_eps_given) p.corner_eps = 0.1;
+  if (serpent) {  // the serpent's defaults, except a corner distance that was given
+    const double given = p.corner_eps;
+    p = hl::serpent_learner_params(p);
+    if (o.corner_eps_given) p.corner_eps = given;
   }
   if (scooter) {  // the scooter reads the learner's constants in cm/s, except those given
     const hl::LearnerParams given = p;

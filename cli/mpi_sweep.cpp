@@ -83,8 +83,7 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
   MPI_Comm_size(MPI_COMM_WORLD, &size);
   o.shard = shard;
   o.mpi_ranks = size;
-  std::string dir = o.out_dir;
-  if (shard.count > 1) dir += "/shard-" + std::to_string(shard.index) + "-of-" + std::to_string(shard.count);
+  const std::string dir = shard_dir(o.out_dir, shard);
   const int batch = o.batch > 0 ? o.batch : config.batch;
 
   if (rank != 0) {
@@ -144,15 +143,8 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
       w.add(i, msg.substr(nl + 1), r);
       ++ran;
       w.flush_if_due();
-      if (o.progress) {
-        SweepProgress p;
-        p.done = w.rows();
-        p.total = static_cast<int>(mine.size());
-        p.resumed = w.resumed();
-        p.updates = w.updates;
-        p.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        o.progress(p);
-      }
+      if (o.progress)
+        o.progress(w.progress(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()));
     } else {  // kReady
       MPI_Recv(nullptr, 0, MPI_CHAR, st.MPI_SOURCE, kReady, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
       const bool cancel = o.cancel && o.cancel->load();
@@ -173,7 +165,7 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
                "hybridlearn sweep: %s: %zu learners (%d resumed, %d run on %d worker ranks), %d converged, %d failed; "
                "%ld updates in %.1f s; results in %s/results.csv\n",
                config.name.c_str(), mine.size(), w.resumed(), ran, size - 1, w.converged(), w.failed(), w.updates,
-               wall, w.results_path().substr(0, w.results_path().size() - 12).c_str());
+               wall, dir.c_str());
   return cancelled ? 130 : 0;
 #endif
 }

@@ -65,6 +65,13 @@ std::string_view to_string(kernels::SerpentDrag drag) {
   return "unknown";
 }
 
+LearnerParams serpent_learner_params(LearnerParams p) {
+  p.reward = RewardKind::segment_integral;
+  p.max_hits = 200000;
+  p.corner_eps = 0.1;
+  return p;
+}
+
 LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t seed,
                                      std::shared_ptr<const SerpentSystem> system) {
   if (!system) throw ValidationError("system", "no serpent system given");

@@ -132,10 +132,7 @@ SystemBuild build_serpent(const Reader& r) {
   b.make_problem = [setup, sys](std::uint64_t seed) { return make_serpent_problem(setup, seed, sys); };
   b.shape_key = "serpent/" + std::to_string(setup.links) + "/" + std::to_string(setup.controllers) + "/" + drag;
   b.default_integrator = "dopri";
-  // The CLI's serpent defaults (docs/systems.md): progress per segment, a budget fit for 21 N^2 pairs.
-  b.defaults.reward = RewardKind::segment_integral;
-  b.defaults.max_hits = 200000;
-  b.defaults.corner_eps = 0.1;
+  b.defaults = serpent_learner_params(LearnerParams{});
   return b;
 }
 
@@ -383,6 +380,8 @@ class Parser {
           else if (s == "per-learner") c.seeds = SeedScheme::per_learner;
           else fail(line, key, "unknown scheme '" + s + "' (expected per-trial or per-learner)");
         }
+      } else if (v.is_table()) {
+        fail(line, key, "unknown table (expected [system], [learner], [integrator], [output] or [grid])");
       } else {
         fail(line, key, "unknown key (expected one of " + list_keys(kRootKeys) +
                             " or the tables [system], [learner], [integrator], [output], [grid])");
@@ -629,11 +628,6 @@ SweepConfig parse_sweep_config_text(const std::string& text, const std::string& 
   } catch (const toml::parse_error& e) {
     throw ConfigError(file + ":" + std::to_string(e.source().begin.line), std::string(e.description()));
   }
-  for (auto&& [k, v] : root)
-    if (v.is_table() && std::string(k.str()) != "system" && std::string(k.str()) != "learner" &&
-        std::string(k.str()) != "integrator" && std::string(k.str()) != "output" && std::string(k.str()) != "grid")
-      throw ConfigError(file + ":" + std::to_string(v.source().begin.line) + ": " + std::string(k.str()),
-                        "unknown table (expected [system], [learner], [integrator], [output] or [grid])");
   return Parser(file, limits).parse(root);
 }
 

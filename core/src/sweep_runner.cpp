@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <set>
 #include <sstream>
 #include <thread>
@@ -48,10 +47,6 @@ std::string utc_now() {
   char buf[32];
   std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%SZ", &tm);
   return buf;
-}
-
-std::string shard_dir_name(ShardSpec s) {
-  return "shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count);
 }
 
 void make_dirs(const std::string& dir, const std::string& culprit) {
@@ -118,6 +113,11 @@ std::vector<int> shard_learners(const SweepConfig& c, ShardSpec shard) {
   return v;
 }
 
+std::string shard_dir(const std::string& out_dir, ShardSpec s) {
+  if (s.count <= 1) return out_dir;
+  return out_dir + "/shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count);
+}
+
 IntegratorFactory make_integrator_factory(const IntegratorSpec& spec) {
   if (spec.name == "analytic") return [] { return std::make_unique<AnalyticIntegrator>(); };
   if (spec.name == "cvode") {
@@ -174,7 +174,6 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
     po.threads = threads;
     po.chunk_lanes = batch > 0 ? batch : c.batch;
     po.cancel = cancel;
-    std::mutex trace_mutex;
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
     if (!trace_dir.empty())
       for (std::size_t j = 0; j < idx.size(); ++j)
@@ -193,11 +192,8 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
         const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
         const LaneResult& r = res[j - lo];
         on_row(i, format_result_row(i, c.point_of(i), c.trial_of(i), p.coords, r, p.system->references(), c.wall_time), r);
-        auto t = traces.find(j);
-        if (t != traces.end()) {
-          std::lock_guard<std::mutex> lock(trace_mutex);
-          t->second->close();
-        }
+        auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
+        if (t != traces.end()) t->second->close();
       }
     };
     train_parallel(src, make_integrator_factory(spec), po);
@@ -254,6 +250,16 @@ void SweepWriter::add(int learner, const std::string& row, const LaneResult& r) 
   updates += r.learning_hits;
 }
 
+SweepProgress SweepWriter::progress(double elapsed_s) const {
+  SweepProgress p;
+  p.done = rows();
+  p.total = total_;
+  p.resumed = resumed_;
+  p.updates = updates;
+  p.elapsed_s = elapsed_s;
+  return p;
+}
+
 void SweepWriter::flush_if_due() {
   if (now_s() - last_flush_ >= options_.flush_interval_s) flush("running");
 }
@@ -291,8 +297,7 @@ void SweepWriter::flush(const char* status) {
 
 SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   const double t0 = now_s();
-  std::string dir = o.out_dir;
-  if (o.shard.count > 1) dir += "/" + shard_dir_name(o.shard);
+  const std::string dir = shard_dir(o.out_dir, o.shard);
   const std::vector<int> mine = shard_learners(c, o.shard);
   SweepWriter w(c, o, dir, static_cast<int>(mine.size()));
   std::vector<int> todo;
@@ -304,14 +309,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   s.total = static_cast<int>(mine.size());
   s.resumed = w.resumed();
   auto report = [&] {
-    if (!o.progress) return;
-    SweepProgress p;
-    p.done = w.rows();
-    p.total = s.total;
-    p.resumed = s.resumed;
-    p.updates = w.updates;
-    p.elapsed_s = now_s() - t0;
-    o.progress(p);
+    if (o.progress) o.progress(w.progress(now_s() - t0));
   };
   report();
   if (!todo.empty()) {

@@ -66,6 +66,8 @@ SweepSummary run_sweep(const SweepConfig& config, const SweepOptions& options);
 // ---- pieces, for front ends that distribute learners themselves (MPI) ---------------------------
 
 std::vector<int> shard_learners(const SweepConfig& config, ShardSpec shard);
+// Where a shard's files go: out_dir itself, or out_dir/shard-I-of-N when the sweep is sharded.
+std::string shard_dir(const std::string& out_dir, ShardSpec shard);
 IntegratorFactory make_integrator_factory(const IntegratorSpec& spec);
 
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
@@ -83,6 +85,7 @@ class SweepWriter {
   int resumed() const { return resumed_; }
   int rows() const { return static_cast<int>(rows_.size()); }
   void add(int learner, const std::string& row, const LaneResult& r);
+  SweepProgress progress(double elapsed_s) const;  // this directory's counts, for a progress callback
   void flush_if_due();          // writes when flush_interval_s has passed since the last write
   void flush(const char* status);  // "running", "complete" or "interrupted"
   std::string results_path() const { return dir_ + "/results.csv"; }

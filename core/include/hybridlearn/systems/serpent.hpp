@@ -10,6 +10,7 @@
 #include <Eigen/Dense>
 
 #include "hybridlearn/core/hybrid_system.hpp"
+#include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 
@@ -51,6 +52,10 @@ struct SerpentSetup {
 // offsets in [fraction pi, pi]. Controllers 2j and 2j+1 have component j forced positive and
 // negative, so every boundary has a valid controller (condition (3)); the initial state is all
 // zeros (n_state = N + 4), params = [l; m; c]. Throws ValidationError naming the option or field.
+// The serpent's learner defaults (docs/systems.md), used by `train` and by sweeps: the reward is a
+// segment's forward progress, a budget fit for 21 N^2 pairs, corner distance 0.1 of the box.
+LearnerParams serpent_learner_params(LearnerParams p);
+
 LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t seed,
                                      std::shared_ptr<const SerpentSystem> system);
 
