@@ -40,11 +40,30 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   target_compile_options(hybridlearn_warnings INTERFACE -Wno-restrict)
 endif()
 
-add_library(hybridlearn
+# One static library per layer; each sees only its own headers and those of the layers below it,
+# so an include against the direction core -> kernels -> integrators -> systems -> sweep/robot -> cli
+# fails to build (tests/layers checks that it does).
+# -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
+# -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
+#   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
+#   fuse explicitly (kernels::fmadd) where they want to.
+# -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
+function(hybridlearn_layer name dir)
+  cmake_parse_arguments(L "" "" "SOURCES;PUBLIC;PRIVATE" ${ARGN})
+  add_library(hybridlearn_${name} ${L_SOURCES})
+  add_library(hybridlearn::${name} ALIAS hybridlearn_${name})
+  target_include_directories(hybridlearn_${name} PUBLIC
+    $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/${dir}/include> $<INSTALL_INTERFACE:include>)
+  target_link_libraries(hybridlearn_${name} PUBLIC ${L_PUBLIC}
+                        PRIVATE ${L_PRIVATE} $<BUILD_INTERFACE:hybridlearn_warnings>)  # warnings: not exported
+  target_compile_options(hybridlearn_${name} PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
+  set_target_properties(hybridlearn_${name} PROPERTIES EXPORT_NAME ${name})
+endfunction()
+
+hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/batch.cpp
   core/src/batch_io.cpp
   core/src/boundary_set.cpp
-  core/src/brockett.cpp
   core/src/controller_set.cpp
   core/src/guards.cpp
   core/src/hybrid_system.cpp
@@ -52,57 +71,52 @@ add_library(hybridlearn
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
-  core/src/robot_emulator.cpp
-  core/src/robot_protocol.cpp
-  core/src/robot_serial_port.cpp
-  core/src/robot_system.cpp
-  core/src/serpent.cpp
-  core/src/scooter.cpp
-  core/src/sweep_config.cpp
-  core/src/sweep_results.cpp
-  core/src/sweep_runner.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
-  core/src/tuning.cpp
+  core/src/tuning.cpp)
+hybridlearn_layer(kernels kernels SOURCES
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
-  kernels/src/sincos.cpp
+  kernels/src/sincos.cpp)
+hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared SOURCES
   integrators/src/analytic.cpp
   integrators/src/cvode_integrator.cpp
   integrators/src/cvode_session.cpp
-  integrators/src/dopri.cpp
-  integrators/src/robot_plant.cpp
-)
+  integrators/src/dopri.cpp)
+hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hybridlearn_integrators SOURCES
+  systems/src/brockett.cpp
+  systems/src/scooter.cpp
+  systems/src/serpent.cpp)
+hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
+  sweep/src/config.cpp
+  sweep/src/results.cpp
+  sweep/src/runner.cpp)
+hybridlearn_layer(robot robot PUBLIC hybridlearn_systems SOURCES
+  robot/src/emulator.cpp
+  robot/src/protocol.cpp
+  robot/src/robot_plant.cpp
+  robot/src/robot_system.cpp
+  robot/src/serial_port.cpp)
+# Everything, for users of the installed package (hybridlearn::hybridlearn) and the tests.
+add_library(hybridlearn INTERFACE)
 add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
-target_include_directories(hybridlearn PUBLIC
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/core/include>
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/kernels/include>
-  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/integrators/include>
-  $<INSTALL_INTERFACE:include>)
-target_link_libraries(hybridlearn
-  PUBLIC Eigen3::Eigen
-  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared
-          TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json
-          $<BUILD_INTERFACE:hybridlearn_warnings>)  # warnings: not exported
+target_link_libraries(hybridlearn INTERFACE hybridlearn_sweep hybridlearn_robot)
+set(HYBRIDLEARN_LAYERS hybridlearn_core hybridlearn_kernels hybridlearn_integrators hybridlearn_systems
+    hybridlearn_sweep hybridlearn_robot)
 # Recorded in a sweep's manifest.json (the commit at configure time).
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                 OUTPUT_VARIABLE HYBRIDLEARN_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
 if(NOT HYBRIDLEARN_GIT_COMMIT)
   set(HYBRIDLEARN_GIT_COMMIT unknown)
 endif()
-set_source_files_properties(core/src/sweep_runner.cpp PROPERTIES COMPILE_DEFINITIONS
+set_source_files_properties(sweep/src/runner.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
-# -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
-# -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
-#   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
-#   fuse explicitly (kernels::fmadd) where they want to.
-# -fno-math-errno: lets sqrt vectorise (no errno side effect); changes no result.
-target_compile_options(hybridlearn PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
 
 add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/simulate.cpp
                               cli/sweep.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
-target_link_libraries(hybridlearn_cli PRIVATE hybridlearn CLI11::CLI11 hybridlearn_warnings)
+target_link_libraries(hybridlearn_cli PRIVATE hybridlearn_sweep hybridlearn_robot CLI11::CLI11 hybridlearn_warnings)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).
 set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
 find_package(MPI COMPONENTS CXX QUIET)
@@ -133,13 +147,14 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set(HL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/hybridlearn)
-get_target_property(HL_TYPE hybridlearn TYPE)
+get_target_property(HL_TYPE hybridlearn_core TYPE)
 string(COMPARE EQUAL "${HL_TYPE}" STATIC_LIBRARY HYBRIDLEARN_STATIC)  # hybridlearnConfig.cmake.in
-install(TARGETS hybridlearn EXPORT hybridlearnTargets)
+install(TARGETS hybridlearn ${HYBRIDLEARN_LAYERS} EXPORT hybridlearnTargets)
 # $ORIGIN: an installed CLI finds a shared libhybridlearn (-DBUILD_SHARED_LIBS=ON) beside it.
 set_target_properties(hybridlearn_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS hybridlearn_cli)
-install(DIRECTORY core/include/ kernels/include/ integrators/include/ TYPE INCLUDE)
+install(DIRECTORY core/include/ kernels/include/ integrators/include/ systems/include/ sweep/include/ robot/include/
+        TYPE INCLUDE)
 install(EXPORT hybridlearnTargets NAMESPACE hybridlearn:: DESTINATION ${HL_CMAKE_DIR})
 configure_package_config_file(core/cmake/hybridlearnConfig.cmake.in hybridlearnConfig.cmake
                               INSTALL_DESTINATION ${HL_CMAKE_DIR})

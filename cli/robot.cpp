@@ -8,7 +8,7 @@
 #include "hybridlearn/core/batch_io.hpp"
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/learner.hpp"
-#include "hybridlearn/integrators/robot_plant.hpp"
+#include "hybridlearn/robot/robot_plant.hpp"
 #include "hybridlearn/robot/robot_system.hpp"
 #include "hybridlearn/core/trace_csv.hpp"
 

@@ -7,13 +7,13 @@ add_executable(hybridlearn_tests
   core/learner_test.cpp
   core/polytope_test.cpp
   core/rng_test.cpp
-  core/brockett_test.cpp
+  systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp
   integrators/cvode_session_test.cpp
   integrators/integrator_agreement_test.cpp
   integrators/dopri_test.cpp
   core/trainer_test.cpp
-  core/serpent_test.cpp
+  systems/serpent_test.cpp
   core/tuning_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
@@ -24,7 +24,7 @@ add_executable(hybridlearn_tests
   core/lane_faults_test.cpp
   robot/protocol_test.cpp
   robot/robot_plant_test.cpp
-  core/scooter_test.cpp
+  systems/scooter_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
@@ -116,3 +116,18 @@ set_tests_properties(reproduce.smoke PROPERTIES TIMEOUT 300 PASS_REGULAR_EXPRESS
 cli_test(sweep_resume_log "hybridlearn sweep: 12/12 learners done \\(12 resumed\\).*12 learners \\(12 resumed, 0 run\\)"
          sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml --out ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke --resume)
 set_tests_properties(cli.sweep_resume_log PROPERTIES FIXTURES_REQUIRED sweep_smoke_dir)
+
+# The layers are one-way: a translation unit of a lower layer that includes a higher layer's header
+# does not build (WILL_FAIL), while the same include from above does (the control).
+foreach(probe core_includes_systems:core systems_includes_sweep:systems sweep_includes_systems:sweep)
+  string(REPLACE ":" ";" probe ${probe})
+  list(GET probe 0 file)
+  list(GET probe 1 layer)
+  add_library(layer_probe_${file} OBJECT EXCLUDE_FROM_ALL layers/${file}.cpp)
+  target_link_libraries(layer_probe_${file} PRIVATE hybridlearn_${layer})
+  add_test(NAME layers.${file} COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layer_probe_${file})
+endforeach()
+set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep PROPERTIES WILL_FAIL TRUE)
+# Serial: each runs ninja in this build tree, which must not run twice at once.
+set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep layers.sweep_includes_systems
+                     PROPERTIES RUN_SERIAL TRUE)

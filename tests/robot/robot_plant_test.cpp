@@ -1,6 +1,6 @@
 // End to end without hardware: the learner drives the emulated robot through a pseudo-terminal
 // (emulator on a thread on the master side, the robot plant on the slave), with faults injected.
-#include "hybridlearn/integrators/robot_plant.hpp"
+#include "hybridlearn/robot/robot_plant.hpp"
 
 #include <gtest/gtest.h>
 

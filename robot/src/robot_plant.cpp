@@ -1,4 +1,4 @@
-#include "hybridlearn/integrators/robot_plant.hpp"
+#include "hybridlearn/robot/robot_plant.hpp"
 
 #include <algorithm>
 #include <chrono>
