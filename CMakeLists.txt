@@ -71,6 +71,7 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
+  core/src/schema.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
   core/src/tuning.cpp)
@@ -83,13 +84,16 @@ hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
   integrators/src/analytic.cpp
   integrators/src/cvode_integrator.cpp
   integrators/src/cvode_session.cpp
-  integrators/src/dopri.cpp)
+  integrators/src/dopri.cpp
+  integrators/src/factory.cpp)
 hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hybridlearn_integrators SOURCES
   systems/src/brockett.cpp
   systems/src/scooter.cpp
+  systems/src/registry.cpp
   systems/src/serpent.cpp)
 hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
   sweep/src/config.cpp
+  sweep/src/point.cpp
   sweep/src/results.cpp
   sweep/src/runner.cpp)
 hybridlearn_layer(robot robot PUBLIC hybridlearn_systems SOURCES
@@ -113,8 +117,8 @@ endif()
 set_source_files_properties(sweep/src/runner.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
 
-add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/simulate.cpp
-                              cli/sweep.cpp)
+add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp
+                              cli/sweep.cpp cli/train.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn_sweep hybridlearn_robot CLI11::CLI11 hybridlearn_warnings)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).

@@ -100,8 +100,11 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
       MPI_Get_count(&st, MPI_INT, &n);
       std::vector<int> idx(static_cast<std::size_t>(n));
       MPI_Recv(idx.data(), n, MPI_INT, 0, kWork, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-      run_learners(config, idx, o.threads, batch, dir + "/traces", nullptr,
-                   [](int i, const std::string& row, const LaneResult& r) {
+      RunOptions ro;
+      ro.threads = o.threads;
+      ro.batch = batch;
+      ro.trace_dir = dir + "/traces";
+      run_learners(config, idx, ro, [](int i, const std::string& row, const LaneResult& r) {
                      const std::string msg = std::to_string(i) + " " + (r.failed ? "1" : "0") + " " +
                                              (r.converged ? "1" : "0") + " " + std::to_string(r.learning_hits) +
                                              "\n" + row;

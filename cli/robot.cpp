@@ -20,12 +20,8 @@ extern "C" void on_sigint(int) { g_interrupted = true; }
 }  // namespace
 
 void add_robot_options(CLI::App& sub, RobotOptions& o) {
-  LearnerParams& p = o.params;
-  p.max_hits = 2000;
-  p.post_convergence_hits = 200;
-  p.eval_burn_in_hits = 20;
-  p.eval_hits = 200;
-  p.max_segment_time = 30.0;
+  sub.footer("Learner flags: every learner key of docs/sweeps.md; on the robot the defaults differ: " +
+             robot::robot_learner_defaults_text() + ". Modes: value, literal.");
   sub.add_option("--port", o.port, "Serial device of the robot (e.g. /dev/ttyUSB0, or the emulator's --link)")->required();
   sub.add_option("--baud", o.baud, "Baud rate: 9600, 19200, 38400, 57600, 115200 or 230400")->capture_default_str();
   sub.add_option("--seed", o.seed, "Random seed (boundaries, the learner's choices)")->capture_default_str();
@@ -43,30 +39,38 @@ void add_robot_options(CLI::App& sub, RobotOptions& o) {
   sub.add_option("--max-errors", o.max_errors, "Corrupt frames, or bad readings, in a row before giving up")->capture_default_str();
   sub.add_option("--distance-range", o.distance_range, "MIN,MAX [mm]: readings outside are bad readings (HC-SR04: 20,4000); default: any")
       ->delimiter(',')->expected(2);
-  sub.add_option("--mode", o.mode, "Reading of the paper: value or literal (docs/algorithm.md)")->capture_default_str();
-  sub.add_option("--reward", o.reward, "Segment reward: mean, integral or excess")->capture_default_str();
-  sub.add_option("--max-hits", p.max_hits, "Learning hits before giving up on convergence")->capture_default_str();
-  sub.add_option("--post-hits", p.post_convergence_hits, "Learning hits after convergence")->capture_default_str();
-  sub.add_option("--converge-window", p.converge_window, "Exploiting hits that make a limit cycle")->capture_default_str();
-  sub.add_option("--burn-in", p.eval_burn_in_hits, "Greedy hits before the rate is measured")->capture_default_str();
-  sub.add_option("--eval-hits", p.eval_hits, "Greedy hits the rate is measured over")->capture_default_str();
-  sub.add_option("--max-segment", p.max_segment_time, "Seconds of robot time without a boundary crossing before the run fails")
-      ->capture_default_str();
-  sub.add_option("--alpha", p.alpha, "Learning rate alpha of (10)")->capture_default_str();
-  sub.add_option("--gamma", p.gamma, "Discount gamma of (10)")->capture_default_str();
-  sub.add_option("--c", p.c, "Boundary step size c")->capture_default_str();
-  sub.add_option("--sigma-th2", p.sigma_th2, "Exploitation threshold sigma_th^2 (rates in distance m/s)")->capture_default_str();
-  sub.add_option("--sigma-inf2", p.sigma_inf2, "Variance of under-visited pairs sigma_inf^2")->capture_default_str();
-  sub.add_option("--delta-p", p.delta_p, "Boundary probe size |dp| [rad]")->capture_default_str();
   sub.add_option("--state", o.state, "Save the learner's state here on error, on Ctrl-C and at the end");
   sub.add_option("--resume", o.resume, "Continue from a state saved by --state (same --seed and set-up options)");
   sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit to this file");
+  o.flags.add(sub, "learner", learner_key_specs());
 }
 
+namespace {
+// The learner keys given as flags, in the one order (mode, the robot's defaults, explicit keys).
+LearnerParams robot_params(const RobotOptions& o, std::string& mode) {
+  const Settings given = o.flags.given();  // errors name the flag
+  try {
+    std::vector<std::pair<std::string, KeyValue>> keys;
+    mode = "value";
+    for (const auto& [path, set] : given) {
+      const std::string key = path.substr(path.find('.') + 1);
+      if (key == "mode") mode = as_choice(set.value);
+      else keys.emplace_back(key, set.value);
+    }
+    check_value(*find_key(learner_key_specs(), "mode"), KeyValue{mode});
+    // The save file holds no tuning of a real robot's cycle, and tuning a noisy robot is untested.
+    if (mode != "value" && mode != "literal")
+      throw ValidationError("mode", "'" + mode + "' is not supported by robot (supported: value, literal)");
+    return resolve_learner_params(mode, robot::robot_learner_params, keys);
+  } catch (const ValidationError& e) {
+    throw ValidationError(flag_for_culprit("learner." + e.culprit()), e.reason());
+  }
+}
+}  // namespace
+
 int run_robot(RobotOptions o) {
-  LearnerParams p = apply_mode(o.params, o.mode);
-  p.reward = parse_reward(o.reward);
-  validate_params(p);
+  std::string mode;
+  const LearnerParams p = robot_params(o, mode);
   robot::RobotSetup setup;
   setup.servo_min = o.servo_min;
   setup.servo_max = o.servo_max;
@@ -96,8 +100,8 @@ int run_robot(RobotOptions o) {
   robot::RobotPlant plant(port, po);
 
   std::printf("hybridlearn robot: port=%s baud=%d eta=%d k=%d seed=%llu mode=%s reward=%s direction=%+d%s%s\n",
-              o.port.c_str(), o.baud, o.boundaries, o.controllers, static_cast<unsigned long long>(o.seed), o.mode.c_str(),
-              o.reward.c_str(), o.direction, o.resume.empty() ? "" : " resumed from ", o.resume.c_str());
+              o.port.c_str(), o.baud, o.boundaries, o.controllers, static_cast<unsigned long long>(o.seed), mode.c_str(),
+              std::string(to_string(p.reward)).c_str(), o.direction, o.resume.empty() ? "" : " resumed from ", o.resume.c_str());
   std::fflush(stdout);
   auto save = [&] {
     if (o.state.empty()) return;

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hybridlearn/core/learner_params.hpp"
+#include "schema_flags.hpp"
 
 namespace hybridlearn::cli {
 
@@ -21,9 +22,8 @@ struct RobotOptions {
   double timeout = 0.5, startup_timeout = 3.0;
   int retries = 3, max_errors = 10;
   std::vector<double> distance_range;  // mm, MIN,MAX
-  std::string mode = "value", reward = "mean";
   std::string state, resume, trace;
-  LearnerParams params;
+  SchemaFlags flags;  // the learner keys
 };
 
 void add_robot_options(CLI::App& sub, RobotOptions& o);

@@ -6,7 +6,7 @@
 #include <unistd.h>
 
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/scooter.hpp"
 
 namespace hybridlearn::cli {
@@ -17,7 +17,7 @@ void add_robot_emulator_options(CLI::App& sub, RobotEmulatorOptions& o) {
   sub.add_option("--plant", o.plant, "Simulated robot: brockett (stand-in: n_I = 2 angles, x_E = swept area as the distance) "
                                      "or scooter (the Section IV-D robot of docs/systems.md, distance = its x [m], "
                                      "servo positions from the middle of each servo's range)")
-      ->check(CLI::IsMember({"brockett", "scooter"}))->capture_default_str();
+      ->capture_default_str();
   sub.add_option("--dt", e.dt, "Seconds of robot time per status frame")->capture_default_str();
   sub.add_option("--substeps", e.substeps, "RK4 steps per frame")->capture_default_str();
   sub.add_option("--time-scale", e.time_scale, "0: lockstep (each frame waits for the host's reply, faster than real time); "
@@ -39,20 +39,21 @@ int run_robot_emulator(const RobotEmulatorOptions& o) {
   robot::EmulatorOptions e = o.emu;
   e.connect_timeout_ms = static_cast<int>(o.connect_timeout * 1000);
   std::shared_ptr<const HybridSystem> plant;
-  Eigen::VectorXd x0;
-  if (o.plant == "scooter") {
-    // Direction-neutral here: the emulator reports the distance, the host picks the sign to reward.
-    auto sc = std::make_shared<const ScooterSystem>();
-    x0 = Eigen::VectorXd::Zero(sc->n_state());
+  try {
+    const SystemDescriptor& d = find_system(o.plant);
+    SystemCache cache;
+    plant = d.build(SystemKeys(d, {}), cache).system;  // the system's defaults (the scooter: forward)
+  } catch (const ValidationError& e) {
+    throw ValidationError("--plant", e.reason());
+  }
+  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(plant->n_state());
+  // Direction-neutral: the emulator reports the distance, the host picks the sign to reward.
+  if (auto sc = std::dynamic_pointer_cast<const ScooterSystem>(plant)) {
     for (int j = 0; j < 2; ++j) {
       const auto J = static_cast<std::size_t>(j);
       e.servo_zero[J] = 0.5 * (sc->params().theta_min[J] + sc->params().theta_max[J]);
       x0[j] = e.servo_zero[J];  // both servos start at their centres
     }
-    plant = sc;
-  } else {
-    plant = std::make_shared<const BrockettSystem>();
-    x0 = Eigen::VectorXd::Zero(plant->n_state());
   }
   robot::RobotEmulator emu(plant, x0, e);
   robot::Pty pty = robot::open_pty();

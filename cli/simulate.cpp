@@ -9,16 +9,15 @@
 
 #include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/integrators/analytic.hpp"
-#include "hybridlearn/integrators/cvode_integrator.hpp"
-#include "hybridlearn/integrators/dopri.hpp"
-#include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/integrators/factory.hpp"
+#include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/serpent.hpp"
 
 namespace hybridlearn::cli {
 
 void add_simulate_options(CLI::App& sub, SimulateOptions& o) {
-  sub.add_option("--system", o.system, "serpent or brockett")->check(CLI::IsMember({"serpent", "brockett"}))->capture_default_str();
+  sub.add_option("--system", o.system, "serpent or brockett (a registered system whose replay is implemented)")
+      ->capture_default_str();
   sub.add_option("--links", o.links, "Serpent: number of links N")->capture_default_str();
   sub.add_option("--drag", o.drag, "Serpent drag reading: componentwise, isotropic, prose or literal")->capture_default_str();
   sub.add_option("--controls", o.controls, "CSV with header u1,...,um and one row per segment")->required();
@@ -128,12 +127,44 @@ class Replay final : public HitHandler {
 
 }  // namespace
 
+namespace {
+
+// The system through the registry, with the keys simulate has flags for.
+std::shared_ptr<const HybridSystem> simulated_system(const SimulateOptions& o) {
+  try {
+    const SystemDescriptor& d = find_system(o.system);
+    if (d.name != "serpent" && d.name != "brockett")
+      throw ValidationError("name", "simulate replays controls on brockett and serpent only, not '" + d.name + "'");
+    std::map<std::string, KeyValue> keys;
+    if (d.name == "serpent") keys = {{"links", std::int64_t{o.links}}, {"drag", o.drag}};
+    SystemCache cache;
+    return d.build(SystemKeys(d, keys), cache).system;
+  } catch (const ValidationError& e) {
+    throw ValidationError(e.culprit() == "name" ? "--system" : flag_of("system", e.culprit()), e.reason());
+  }
+}
+
+std::unique_ptr<SegmentIntegrator> simulate_integrator(const SimulateOptions& o, const HybridSystem& sys) {
+  const IntegratorSpec spec{o.integrator, o.rtol, o.atol};
+  try {
+    check_value(integrator_keys()[1], KeyValue{o.rtol});  // given or simulate's default: never 0 for "default"
+    check_value(integrator_keys()[2], KeyValue{o.atol});
+    check_integrator(spec, sys);
+  } catch (const ValidationError& e) {
+    throw ValidationError(flag_of("integrator", e.culprit()), e.reason());
+  }
+  return make_integrator_factory(spec)();
+}
+
+}  // namespace
+
 int run_simulate(const SimulateOptions& o) {
   const bool serpent = o.system == "serpent";
+  const std::shared_ptr<const HybridSystem> system = simulated_system(o);
   LearningProblem p;
   int m = 0;
   if (serpent) {
-    auto sys = std::make_shared<const SerpentSystem>(o.links, parse_serpent_drag(o.drag));
+    auto sys = std::static_pointer_cast<const SerpentSystem>(system);
     m = o.links;
     p.system = sys;
     const Eigen::VectorXd lo = sys->lower(), hi = sys->upper();
@@ -142,7 +173,7 @@ int run_simulate(const SimulateOptions& o) {
     p.params << per_link(o.length, m, "--length"), per_link(o.mass, m, "--mass"), per_link(o.coeff, m, "--coeff");
     p.initial_state = Eigen::VectorXd::Zero(m + 4);
   } else {
-    auto sys = std::make_shared<const BrockettSystem>();
+    const auto& sys = system;
     m = 2;
     p.system = sys;
     p.boundaries = BoundarySet::regular_polygon(4, Eigen::Vector2d::Zero(), 0.0, 1.0);
@@ -173,22 +204,7 @@ int run_simulate(const SimulateOptions& o) {
   LearnerParams lp;
   lp.corner_eps = 0.0;
   LearnerBatch b({p}, {lp}, {0});
-  std::unique_ptr<SegmentIntegrator> integ;
-  if (o.integrator == "cvode") {
-    CvodeOptions co;
-    co.rtol = o.rtol;
-    co.atol = o.atol;
-    integ = std::make_unique<CvodeIntegrator>(co);
-  } else if (o.integrator == "dopri") {
-    DopriOptions d;
-    d.rtol = o.rtol;
-    d.atol = o.atol;
-    integ = std::make_unique<BatchedDopriIntegrator>(d);
-  } else if (o.integrator == "analytic") {
-    integ = std::make_unique<AnalyticIntegrator>();
-  } else {
-    throw ValidationError("--integrator", "unknown integrator '" + o.integrator + "'");
-  }
+  const std::unique_ptr<SegmentIntegrator> integ = simulate_integrator(o, *p.system);
   std::printf(serpent ? "seg,t,x,y,x_dot,y_dot\n" : "seg,t,x_I1,x_I2,x_E\n");
   Replay replay(rows, p.system->n_internal(), serpent);
   replay.start(b);

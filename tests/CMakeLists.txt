@@ -7,6 +7,8 @@ add_executable(hybridlearn_tests
   core/learner_test.cpp
   core/polytope_test.cpp
   core/rng_test.cpp
+  core/schema_test.cpp
+  systems/registry_test.cpp
   systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp
   integrators/cvode_session_test.cpp
@@ -50,8 +52,8 @@ cli_test(train_scooter_backward "system=scooter direction=backward .*greedy rate
 cli_fails(unknown_direction "--direction" train --system scooter --direction sideways)
 cli_fails(controllers_not_multiple_of_8 "--controllers: k must be a positive multiple of 8" train --controllers 30)
 cli_fails(too_few_boundaries "--boundaries: .*at least n_I \\+ 1 = 3" train --boundaries 2)
-cli_fails(nan_alpha "alpha: must be in \\(0, 1\\]" train --alpha nan)
-cli_fails(gamma_out_of_range "gamma: must be in \\[0, 1\\)" train --gamma 1)
+cli_fails(nan_alpha "--alpha: must be in \\(0, 1\\]" train --alpha nan)
+cli_fails(gamma_out_of_range "--gamma: must be in \\[0, 1\\)" train --gamma 1)
 cli_fails(unknown_mode "--mode" train --mode greedy)
 cli_fails(unknown_flag "--bogus" train --bogus 1)
 cli_fails(non_numeric "--seed" train --seed banana)
@@ -131,3 +133,18 @@ set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep 
 # Serial: each runs ninja in this build tree, which must not run twice at once.
 set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep layers.sweep_includes_systems
                      PROPERTIES RUN_SERIAL TRUE)
+
+# train is a one-point sweep: identical rows for every system x mode (tests/cli/train_is_sweep.sh).
+add_test(NAME cli.train_is_sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_is_sweep.sh ${HL}
+         ${CMAKE_CURRENT_BINARY_DIR}/train_is_sweep)
+set_tests_properties(cli.train_is_sweep PROPERTIES PASS_REGULAR_EXPRESSION "train is a sweep: 12 passed, 0 failed" TIMEOUT 300)
+# The key tables in docs/sweeps.md are `hybridlearn help keys`, word for word.
+add_test(NAME docs.keys COMMAND bash -c "diff <('${HL}' help keys) <(sed -n '/<!-- keys:begin/,/<!-- keys:end/{//!p}' '${PROJECT_SOURCE_DIR}/docs/sweeps.md') && echo 'docs agree with the schema'")
+set_tests_properties(docs.keys PROPERTIES PASS_REGULAR_EXPRESSION "docs agree with the schema")
+# No flag value silently means "the default"; a mode a subcommand cannot run is refused by name;
+# a key of another system is refused by name.
+cli_fails(max_hits_zero "--max-hits: must be >= 1, got 0" train --max-hits 0)
+cli_fails(controllers_zero "--controllers: must be >= 1, got 0" train --controllers 0)
+cli_fails(foreign_system_flag "--links: unknown key for system 'brockett'" train --system brockett --links 5)
+cli_fails(robot_adaptive "--mode: 'adaptive' is not supported by robot \\(supported: value, literal\\)" robot --port /dev/null --mode adaptive)
+cli_test(help_keys "\\| `learner.alpha` \\| real \\| 0.75 \\|" help keys)

@@ -1,11 +1,19 @@
 #include "hybridlearn/core/learner_params.hpp"
 
+#include <climits>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/hybrid_system.hpp"
 
 namespace hybridlearn {
+
+const std::vector<std::string>& learner_modes() {
+  static const std::vector<std::string> modes = {"value", "literal", "oriented", "adaptive"};
+  return modes;
+}
 
 LearnerParams apply_mode(LearnerParams p, std::string_view mode) {
   if (mode == "value") {
@@ -20,9 +28,9 @@ LearnerParams apply_mode(LearnerParams p, std::string_view mode) {
     p.tune_offsets = true;
     p.learn_orientation = true;
     p.learn_controllers = mode == "adaptive";
-    // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner: sigma_th =
-    // 0.05 (kept if the caller already chose another threshold).
-    if (p.sigma_th2 == LearnerParams{}.sigma_th2) p.sigma_th2 = 0.05 * 0.05;
+    // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner. An explicit
+    // sigma_th2 is applied after the mode (resolve_learner_params), so it still wins.
+    p.sigma_th2 = 0.05 * 0.05;
   } else {
     throw ValidationError("mode", "unknown mode '" + std::string(mode) +
                                       "' (expected value, literal, oriented or adaptive)");
@@ -52,7 +60,7 @@ BoundaryStep parse_boundary_step(std::string_view s) {
   if (s == "literal") return BoundaryStep::literal;
   if (s == "local") return BoundaryStep::local;
   if (s == "frozen") return BoundaryStep::frozen;
-  throw ValidationError("boundary-step", "unknown step '" + std::string(s) + "' (expected local, literal or frozen)");
+  throw ValidationError("boundary_step", "unknown step '" + std::string(s) + "' (expected local, literal or frozen)");
 }
 RewardKind parse_reward(std::string_view s) {
   if (s == "mean") return RewardKind::segment_mean;
@@ -62,48 +70,166 @@ RewardKind parse_reward(std::string_view s) {
 }
 
 namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Accessors for one member, as plain function pointers (no captures: the member is a template
+// argument), so the table below is one line per key.
+template <auto M>
+LearnerKey real_key(KeySpec s) {
+  s.type = KeyType::real;
+  return {std::move(s), [](LearnerParams& p, const KeyValue& v) { p.*M = as_real(v); },
+          [](const LearnerParams& p) { return KeyValue{p.*M}; }};
+}
+template <auto M>
+LearnerKey integer_key(KeySpec s) {
+  using T = std::remove_reference_t<decltype(std::declval<LearnerParams&>().*M)>;
+  s.type = KeyType::integer;
+  s.hi = std::min(s.hi, static_cast<double>(std::numeric_limits<T>::max()));
+  return {std::move(s), [](LearnerParams& p, const KeyValue& v) { p.*M = static_cast<T>(as_integer(v)); },
+          [](const LearnerParams& p) { return KeyValue{static_cast<std::int64_t>(p.*M)}; }};
+}
+template <auto M>
+LearnerKey bool_key(KeySpec s) {
+  s.type = KeyType::boolean;
+  return {std::move(s), [](LearnerParams& p, const KeyValue& v) { p.*M = as_bool(v); },
+          [](const LearnerParams& p) { return KeyValue{p.*M}; }};
+}
+template <auto M, auto Parse>
+LearnerKey choice_key(KeySpec s) {
+  s.type = KeyType::choice;
+  return {std::move(s), [](LearnerParams& p, const KeyValue& v) { p.*M = Parse(as_choice(v)); },
+          [](const LearnerParams& p) { return KeyValue{std::string(to_string(p.*M))}; }};
+}
+
+// Ranges: {lo, hi, lo_open, hi_open}.
+KeySpec spec(const char* name, double lo, double hi, bool lo_open, bool hi_open, const char* def, const char* doc,
+             std::vector<std::string> aliases = {}) {
+  KeySpec k;
+  k.name = name;
+  k.lo = lo, k.hi = hi, k.lo_open = lo_open, k.hi_open = hi_open;
+  k.default_text = def;
+  k.doc = doc;
+  k.aliases = std::move(aliases);
+  return k;
+}
+KeySpec choice(const char* name, std::vector<std::string> choices, const char* def, const char* doc) {
+  KeySpec k = spec(name, -kInf, kInf, false, false, def, doc);
+  k.choices = std::move(choices);
+  return k;
+}
+KeySpec flag(const char* name, const char* def, const char* doc) { return spec(name, -kInf, kInf, false, false, def, doc); }
+
+std::vector<LearnerKey> make_learner_keys() {
+  using P = LearnerParams;
+  LearnerKey mode{choice("mode", learner_modes(), "value",
+                         "bundle of readings: value, literal; beyond the paper oriented, adaptive (docs/algorithm.md)"),
+                  nullptr, nullptr};
+  mode.spec.type = KeyType::choice;
+  return {
+      mode,
+      choice_key<&P::exploration, parse_exploration>(choice("exploration", {"value", "per-pair"}, "the mode's",
+                                                            "exploration rule: variance of V(s), or per pair")),
+      choice_key<&P::step, parse_boundary_step>(choice("boundary_step", {"local", "literal", "frozen"}, "the mode's",
+                                                       "boundary step: c dR sign(dp), c dR/dp, or none")),
+      choice_key<&P::reward, parse_reward>(choice("reward", {"mean", "integral", "excess"}, "mean (serpent: integral)",
+                                                  "segment reward of (10): mean rate, integral, integral - rate x T")),
+      real_key<&P::alpha>(spec("alpha", 0, 1, true, false, "0.75", "learning rate alpha of (10)")),
+      real_key<&P::alpha_decay>(spec("alpha_decay", 0, kInf, false, false, "0",
+                                     "pair visits tau: the n-th update uses alpha / (1 + n / tau); 0: constant alpha")),
+      real_key<&P::gamma>(spec("gamma", 0, 1, false, true, "0.25", "discount gamma of (10)")),
+      real_key<&P::c>(spec("c", 0, kInf, false, false, "0.1 (scooter: 10)", "boundary step size c")),
+      real_key<&P::delta_p>(spec("delta_p", 0, kInf, true, false, "0.02", "boundary probe size, the magnitude of dp")),
+      integer_key<&P::sigma_n2>(spec("sigma_n2", 2, 64, false, false, "3", "variance window sigma_n^2 (updates)")),
+      real_key<&P::sigma_th2>(spec("sigma_th2", 0, kInf, true, false, "6.25e-4 (oriented, adaptive: 2.5e-3; scooter: x 1e-4)",
+                                   "exploitation threshold sigma_th^2")),
+      real_key<&P::sigma_inf2>(spec("sigma_inf2", 0, kInf, true, false, "100 (scooter: 0.01)",
+                                    "variance of an under-visited pair sigma_inf^2; must exceed sigma_th2")),
+      integer_key<&P::converge_window>(spec("converge_window", 2, kInf, false, false, "200",
+                                            "consecutive exploiting, periodic hits that make a limit cycle")),
+      integer_key<&P::max_cycle_period>(spec("max_cycle_period", 0, kInf, false, false, "0",
+                                             "longest cycle period looked for (0: 2 eta); below converge_window")),
+      integer_key<&P::max_hits>(spec("max_hits", 1, kInf, false, false, "40000 (serpent: 200000)",
+                                     "learning hits before giving up (not converged)")),
+      integer_key<&P::post_convergence_hits>(spec("post_convergence_hits", 0, kInf, false, false, "10000",
+                                                  "learning hits after convergence", {"post-hits"})),
+      integer_key<&P::eval_burn_in_hits>(spec("eval_burn_in_hits", 0, kInf, false, false, "200",
+                                              "greedy evaluation: hits discarded first", {"burn-in"})),
+      integer_key<&P::eval_hits>(spec("eval_hits", 1, kInf, false, false, "2000", "greedy evaluation: hits measured")),
+      real_key<&P::corner_eps>(spec("corner_eps", 0, 0.5, false, true, "1e-4 (serpent: 0.1)",
+                                    "corner rule distance, as a fraction of the box width")),
+      real_key<&P::max_segment_time>(spec("max_segment_time", 0, kInf, true, false, "1e6",
+                                          "a segment longer than this fails the lane", {"max-segment"})),
+      bool_key<&P::tune_offsets>(flag("tune_offsets", "false (oriented, adaptive: true)", "tune the cycle's boundary offsets")),
+      bool_key<&P::learn_orientation>(flag("learn_orientation", "false (oriented, adaptive: true)",
+                                           "tune the cycle's boundary normals (n_I = 2, f_I = u)")),
+      bool_key<&P::learn_controllers>(flag("learn_controllers", "false (adaptive: true)",
+                                           "tune the cycle's controller directions (n_I = m = 2, f_I = u)")),
+      integer_key<&P::tune_after_hits>(spec("tune_after_hits", 0, kInf, false, false, "5000",
+                                            "post-convergence hits of ordinary learning before tuning starts")),
+      real_key<&P::tune_step>(spec("tune_step", 0, kInf, true, false, "0.02", "initial compass step")),
+      real_key<&P::tune_max_step>(spec("tune_max_step", 0, kInf, true, false, "0.16", "largest step; >= tune_step")),
+      real_key<&P::tune_min_step>(spec("tune_min_step", 0, kInf, true, false, "1e-4",
+                                       "a parameter whose step shrank below this is left alone; <= tune_step")),
+      integer_key<&P::tune_settle_cycles>(spec("tune_settle_cycles", 1, 8, false, false, "2",
+                                               "cycles flown after a change before measuring")),
+      integer_key<&P::tune_measure_cycles>(spec("tune_measure_cycles", 1, 8, false, false, "2",
+                                                "cycles the rate is measured over; >= 2 unless tune_contraction = 1")),
+      real_key<&P::tune_contraction>(spec("tune_contraction", 0, 1, true, false, "0.5",
+                                          "a kept move needs the last measured cycle to move x_I at most this x the first")),
+  };
+}
+
 void check(bool ok, const char* name, const std::string& rule, double v) {
   if (!ok) throw ValidationError(name, rule + ", got " + std::to_string(v));
 }
+
 }  // namespace
 
+const std::vector<LearnerKey>& learner_keys() {
+  static const std::vector<LearnerKey> keys = make_learner_keys();
+  return keys;
+}
+
+std::vector<KeySpec> learner_key_specs() {
+  std::vector<KeySpec> v;
+  for (const auto& k : learner_keys()) v.push_back(k.spec);
+  return v;
+}
+
+LearnerParams resolve_learner_params(std::string_view mode, LearnerDefaults system_defaults,
+                                     const std::vector<std::pair<std::string, KeyValue>>& explicit_keys) {
+  LearnerParams p = apply_mode(LearnerParams{}, mode);
+  if (system_defaults) p = system_defaults(p);
+  for (const auto& [name, value] : explicit_keys) {
+    const LearnerKey* key = nullptr;
+    for (const auto& k : learner_keys())
+      if (k.spec.name == name) key = &k;
+    if (!key || !key->set) throw ValidationError(name, "not a learner key (expected one of " + key_names(learner_key_specs()) + ")");
+    check_value(key->spec, value);
+    key->set(p, value);
+  }
+  validate_params(p);
+  return p;
+}
+
+void check_params_fit(const HybridSystem& system, const LearnerParams& p) {
+  if ((p.learn_orientation || p.learn_controllers) &&
+      !(system.internal_rate_is_input() && system.n_internal() == 2 && system.n_input() == 2))
+    throw ValidationError(p.learn_orientation ? "learn_orientation" : "learn_controllers",
+                          "needs a planar x_I with f_I = u (n_I = m = 2), as Brockett's system; system '" +
+                              std::string(system.name()) + "' is not");
+}
+
 void validate_params(const LearnerParams& p) {
-  check(std::isfinite(p.alpha) && p.alpha > 0 && p.alpha <= 1, "alpha", "must be in (0, 1]", p.alpha);
-  check(std::isfinite(p.alpha_decay) && p.alpha_decay >= 0, "alpha_decay", "must be finite and >= 0 (0: constant alpha)",
-        p.alpha_decay);
-  check(std::isfinite(p.gamma) && p.gamma >= 0 && p.gamma < 1, "gamma", "must be in [0, 1)", p.gamma);
-  check(std::isfinite(p.c) && p.c >= 0, "c", "must be finite and >= 0", p.c);
-  check(std::isfinite(p.delta_p) && p.delta_p > 0, "delta_p", "must be finite and > 0", p.delta_p);
-  check(p.sigma_n2 >= 2 && p.sigma_n2 <= 64, "sigma_n2", "must be an integer window of 2..64 updates", p.sigma_n2);
-  check(std::isfinite(p.sigma_th2) && p.sigma_th2 > 0, "sigma_th2", "must be finite and > 0", p.sigma_th2);
-  check(std::isfinite(p.sigma_inf2) && p.sigma_inf2 > p.sigma_th2, "sigma_inf2",
-        "must be finite and larger than sigma_th2", p.sigma_inf2);
-  check(p.converge_window >= 2, "converge_window", "must be >= 2", p.converge_window);
-  check(p.max_cycle_period >= 0 && p.max_cycle_period < p.converge_window, "max_cycle_period",
-        "must be in [0, converge_window)", p.max_cycle_period);
-  check(p.max_hits >= 1, "max_hits", "must be >= 1", static_cast<double>(p.max_hits));
-  check(p.post_convergence_hits >= 0, "post_convergence_hits", "must be >= 0",
-        static_cast<double>(p.post_convergence_hits));
-  check(p.eval_burn_in_hits >= 0, "eval_burn_in_hits", "must be >= 0", static_cast<double>(p.eval_burn_in_hits));
-  check(p.eval_hits >= 1, "eval_hits", "must be >= 1", static_cast<double>(p.eval_hits));
-  check(std::isfinite(p.corner_eps) && p.corner_eps >= 0 && p.corner_eps < 0.5, "corner_eps",
-        "must be in [0, 0.5)", p.corner_eps);
-  check(std::isfinite(p.max_segment_time) && p.max_segment_time > 0, "max_segment_time", "must be finite and > 0",
-        p.max_segment_time);
-  check(std::isfinite(p.tune_contraction) && p.tune_contraction > 0 && p.tune_contraction <= 1, "tune_contraction",
-        "must be in (0, 1]", p.tune_contraction);
+  for (const auto& k : learner_keys())
+    if (k.get) check_value(k.spec, k.get(p));
+  check(p.sigma_inf2 > p.sigma_th2, "sigma_inf2", "must be larger than sigma_th2", p.sigma_inf2);
+  check(p.max_cycle_period < p.converge_window, "max_cycle_period", "must be in [0, converge_window)", p.max_cycle_period);
+  check(p.tune_max_step >= p.tune_step, "tune_max_step", "must be >= tune_step", p.tune_max_step);
+  check(p.tune_min_step <= p.tune_step, "tune_min_step", "must be in (0, tune_step]", p.tune_min_step);
   check(p.tune_measure_cycles >= 2 || p.tune_contraction == 1.0, "tune_measure_cycles",
         "must be >= 2 to check contraction (or tune_contraction = 1)", p.tune_measure_cycles);
-  check(p.tune_after_hits >= 0, "tune_after_hits", "must be >= 0", static_cast<double>(p.tune_after_hits));
-  check(std::isfinite(p.tune_step) && p.tune_step > 0, "tune_step", "must be finite and > 0", p.tune_step);
-  check(std::isfinite(p.tune_max_step) && p.tune_max_step >= p.tune_step, "tune_max_step",
-        "must be finite and >= tune_step", p.tune_max_step);
-  check(std::isfinite(p.tune_min_step) && p.tune_min_step > 0 && p.tune_min_step <= p.tune_step, "tune_min_step",
-        "must be in (0, tune_step]", p.tune_min_step);
-  check(p.tune_settle_cycles >= 1 && p.tune_settle_cycles <= 8, "tune_settle_cycles", "must be in 1..8",
-        p.tune_settle_cycles);
-  check(p.tune_measure_cycles >= 1 && p.tune_measure_cycles <= 8, "tune_measure_cycles", "must be in 1..8",
-        p.tune_measure_cycles);
 }
 
 }  // namespace hybridlearn

@@ -63,4 +63,20 @@ LearningProblem make_robot_problem(const RobotSetup& s, std::uint64_t seed, std:
   return p;
 }
 
+LearnerParams robot_learner_params(LearnerParams p) {
+  p.max_hits = 2000;
+  p.post_convergence_hits = 200;
+  p.eval_burn_in_hits = 20;
+  p.eval_hits = 200;
+  p.max_segment_time = 30.0;
+  return p;
+}
+
+std::string robot_learner_defaults_text() {
+  const LearnerParams p = robot_learner_params(LearnerParams{});
+  return "max_hits " + std::to_string(p.max_hits) + ", post_convergence_hits " + std::to_string(p.post_convergence_hits) +
+         ", eval_burn_in_hits " + std::to_string(p.eval_burn_in_hits) + ", eval_hits " + std::to_string(p.eval_hits) +
+         ", max_segment_time " + std::to_string(static_cast<int>(p.max_segment_time));
+}
+
 }  // namespace hybridlearn::robot

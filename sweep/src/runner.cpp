@@ -20,9 +20,6 @@
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/trace_csv.hpp"
-#include "hybridlearn/integrators/analytic.hpp"
-#include "hybridlearn/integrators/cvode_integrator.hpp"
-#include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/sweep/results.hpp"
 
 #ifndef HYBRIDLEARN_VERSION
@@ -118,25 +115,14 @@ std::string shard_dir(const std::string& out_dir, ShardSpec s) {
   return out_dir + "/shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count);
 }
 
-IntegratorFactory make_integrator_factory(const IntegratorSpec& spec) {
-  if (spec.name == "analytic") return [] { return std::make_unique<AnalyticIntegrator>(); };
-  if (spec.name == "cvode") {
-    CvodeOptions co;
-    if (spec.rtol > 0) co.rtol = spec.rtol;
-    if (spec.atol > 0) co.atol = spec.atol;
-    return [co] { return std::make_unique<CvodeIntegrator>(co); };
-  }
-  if (spec.name == "dopri") {
-    DopriOptions d;
-    if (spec.rtol > 0) d.rtol = spec.rtol;
-    if (spec.atol > 0) d.atol = spec.atol;
-    return [d] { return std::make_unique<BatchedDopriIntegrator>(d); };
-  }
-  throw ValidationError("integrator.name", "unknown integrator '" + spec.name + "'");
+// Where learner i's per-hit trace goes ("" for none).
+std::string trace_path_of(const SweepConfig& c, const RunOptions& o, int learner) {
+  if (!o.trace_file.empty()) return learner == 0 ? o.trace_file : std::string();
+  if (o.trace_dir.empty() || std::find(c.traces.begin(), c.traces.end(), learner) == c.traces.end()) return {};
+  return o.trace_dir + "/learner-" + std::to_string(learner) + ".csv";
 }
 
-void run_learners(const SweepConfig& c, const std::vector<int>& learners, int threads, int batch,
-                  const std::string& trace_dir, const std::atomic<bool>* cancel, const RowCallback& on_row) {
+void run_learners(const SweepConfig& c, const std::vector<int>& learners, const RunOptions& o, const RowCallback& on_row) {
   // One train_parallel call per integrator (a worker's integrator serves one kind); within it,
   // learners of different shapes never share a batch.
   std::vector<std::string> integ_keys, shape_keys;
@@ -147,7 +133,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
   }
   std::map<std::string, int> shape_id;
   for (const SweepPoint& p : c.points) shape_id.emplace(p.shape_key, static_cast<int>(shape_id.size()));
-  if (!trace_dir.empty() && !c.traces.empty()) make_dirs(trace_dir, "output.traces");
+  if (o.trace_file.empty() && !o.trace_dir.empty() && !c.traces.empty()) make_dirs(o.trace_dir, "output.traces");
 
   for (const std::string& ik : integ_keys) {
     std::vector<int> idx;
@@ -171,16 +157,13 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
       return shape_id.at(c.points[static_cast<std::size_t>(c.point_of(idx[static_cast<std::size_t>(j)]))].shape_key);
     };
     ParallelOptions po;
-    po.threads = threads;
-    po.chunk_lanes = batch > 0 ? batch : c.batch;
-    po.cancel = cancel;
+    po.threads = o.threads;
+    po.chunk_lanes = o.batch > 0 ? o.batch : c.batch;
+    po.cancel = o.cancel;
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
-    if (!trace_dir.empty())
-      for (std::size_t j = 0; j < idx.size(); ++j)
-        if (std::find(c.traces.begin(), c.traces.end(), idx[j]) != c.traces.end())
-          traces.emplace(static_cast<int>(j),
-                         std::make_unique<CsvTrace>(trace_dir + "/learner-" + std::to_string(idx[j]) + ".csv", 0,
-                                                    "output.traces"));
+    for (std::size_t j = 0; j < idx.size(); ++j)
+      if (const std::string path = trace_path_of(c, o, idx[j]); !path.empty())
+        traces.emplace(static_cast<int>(j), std::make_unique<CsvTrace>(path, 0, o.trace_culprit));
     if (!traces.empty())
       po.trace_for = [&](int j) -> TraceSink* {
         auto it = traces.find(j);
@@ -197,7 +180,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, int th
       }
     };
     train_parallel(src, make_integrator_factory(spec), po);
-    if (cancel && cancel->load()) return;
+    if (o.cancel && o.cancel->load()) return;
   }
 }
 
@@ -313,8 +296,12 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   };
   report();
   if (!todo.empty()) {
-    run_learners(c, todo, o.threads, o.batch, dir + "/traces", o.cancel,
-                 [&](int i, const std::string& row, const LaneResult& r) {
+    RunOptions ro;
+    ro.threads = o.threads;
+    ro.batch = o.batch;
+    ro.trace_dir = dir + "/traces";
+    ro.cancel = o.cancel;
+    run_learners(c, todo, ro, [&](int i, const std::string& row, const LaneResult& r) {
                    w.add(i, row, r);
                    ++s.ran;
                    w.flush_if_due();

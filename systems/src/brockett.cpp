@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <numbers>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/kernels/brockett.hpp"
 
 namespace hybridlearn {
@@ -43,10 +46,10 @@ double brockett_max_offset(int eta) {
 LearningProblem make_brockett_problem(const BrockettSetup& setup, std::uint64_t seed,
                                       std::shared_ptr<const BrockettSystem> system) {
   if (setup.boundaries < 3)
-    throw ValidationError("--boundaries", "Brockett's x_I is 2-D, so eta must be at least n_I + 1 = 3, got " +
+    throw ValidationError("boundaries", "Brockett's x_I is 2-D, so eta must be at least n_I + 1 = 3, got " +
                                               std::to_string(setup.boundaries));
   if (setup.controllers < 8 || setup.controllers % 8 != 0)
-    throw ValidationError("--controllers", "k must be a positive multiple of 8 (k/8 directions from each of the 8 "
+    throw ValidationError("controllers", "k must be a positive multiple of 8 (k/8 directions from each of the 8 "
                                                "sectors), got " +
                                                std::to_string(setup.controllers));
   const double hmax = setup.offset_max > 0.0 ? setup.offset_max : brockett_max_offset(setup.boundaries);
@@ -69,6 +72,39 @@ LearningProblem make_brockett_problem(const BrockettSetup& setup, std::uint64_t 
   p.initial_state = Eigen::Vector3d::Zero();
   p.params.resize(0);
   return p;
+}
+
+// ---- the registry entry -----------------------------------------------------------------------
+
+namespace {
+SystemBuild build_brockett(const SystemKeys& k, SystemCache& cache) {
+  BrockettSetup setup;
+  setup.boundaries = k.count("boundaries");
+  setup.controllers = k.count("controllers");
+  setup.offset_min = k.real("offset_min");
+  setup.offset_max = k.real("offset_max");
+  auto sys = cached_system<BrockettSystem>(cache, "brockett", [] { return std::make_shared<const BrockettSystem>(); });
+  SystemBuild b;
+  b.system = sys;
+  b.make_problem = [setup, sys](std::uint64_t seed) { return make_brockett_problem(setup, seed, sys); };
+  b.shape_key = "brockett/" + std::to_string(setup.boundaries) + "/" + std::to_string(setup.controllers);
+  b.summary = "eta=" + std::to_string(setup.boundaries) + " k=" + std::to_string(setup.controllers);
+  b.default_integrator = "analytic";
+  return b;
+}
+}  // namespace
+
+const SystemDescriptor& brockett_descriptor() {
+  static const SystemDescriptor d{
+      "brockett",
+      "Brockett's integrator (Table I, Fig. 3): x_I in [-1, 1]^2, f_I = u, reward the swept area rate",
+      {key_integer("boundaries", BrockettSetup{}.boundaries, "decision boundaries eta (>= 3)", 1),
+       key_integer("controllers", BrockettSetup{}.controllers, "primitive controllers k, a multiple of 8", 1),
+       key_real("offset_min", BrockettSetup{}.offset_min, "boundaries stay at least this far from the centre"),
+       key_real("offset_max", BrockettSetup{}.offset_max,
+                "initial offsets uniform in (0, offset_max); <= 0: as far out as the box allows")},
+      build_brockett};
+  return d;
 }
 
 }  // namespace hybridlearn

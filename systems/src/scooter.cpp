@@ -2,11 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <numbers>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 
 namespace hybridlearn {
@@ -73,7 +76,7 @@ void check_positive(double v, const char* field) {
 
 int checked_direction(int d) {
   if (d != 1 && d != -1)
-    throw ValidationError("--direction", "must be +1 (forward) or -1 (backward), got " + std::to_string(d));
+    throw ValidationError("direction", "must be +1 (forward) or -1 (backward), got " + std::to_string(d));
   return d;
 }
 
@@ -265,14 +268,14 @@ LearningProblem make_scooter_problem(const ScooterSetup& setup, std::uint64_t se
   if (!system) throw ValidationError("system", "no scooter system given");
   checked_direction(setup.direction);
   if (setup.direction != system->direction())
-    throw ValidationError("--direction", "the set-up asks for " + std::to_string(setup.direction) +
+    throw ValidationError("direction", "the set-up asks for " + std::to_string(setup.direction) +
                                              " but the system rewards " + std::to_string(system->direction()));
   if (setup.boundaries < 3)
-    throw ValidationError("--boundaries", "the scooter's x_I is 2-D, so eta must be at least n_I + 1 = 3, got " +
+    throw ValidationError("boundaries", "the scooter's x_I is 2-D, so eta must be at least n_I + 1 = 3, got " +
                                               std::to_string(setup.boundaries));
   const ScooterParams& sp = system->params();
   if (!(std::isfinite(setup.servo_rate) && setup.servo_rate > 0.0 && setup.servo_rate <= sp.max_rate))
-    throw ValidationError("--servo-rate", "must be in (0, max_rate = " + std::to_string(sp.max_rate) + "] rad/s, got " +
+    throw ValidationError("servo_rate", "must be in (0, max_rate = " + std::to_string(sp.max_rate) + "] rad/s, got " +
                                               std::to_string(setup.servo_rate));
   if (!(std::isfinite(setup.offset_min_fraction) && setup.offset_min_fraction > 0.0 && setup.offset_min_fraction < 1.0))
     throw ValidationError("offset_min_fraction", "must be in (0, 1), got " + std::to_string(setup.offset_min_fraction));
@@ -303,6 +306,47 @@ LearningProblem make_scooter_problem(const ScooterSetup& setup, std::uint64_t se
   p.initial_state = Eigen::Vector3d(C[0], C[1], 0.0);
   p.params.resize(0);
   return p;
+}
+
+// ---- the registry entry -----------------------------------------------------------------------
+
+namespace {
+SystemBuild build_scooter(const SystemKeys& k, SystemCache& cache) {
+  ScooterSetup setup;
+  setup.boundaries = k.count("boundaries");
+  const std::string& dir = k.choice("direction");
+  setup.direction = dir == "forward" ? +1 : -1;
+  setup.servo_rate = k.real("servo_rate");
+  setup.offset_min_fraction = k.real("offset_min_fraction");
+  setup.random_offsets = k.boolean("random_offsets");
+  auto sys = cached_system<ScooterSystem>(cache, "scooter/" + dir, [&] {
+    return std::make_shared<const ScooterSystem>(ScooterParams{}, setup.direction);
+  });
+  SystemBuild b;
+  b.system = sys;
+  b.make_problem = [setup, sys](std::uint64_t seed) { return make_scooter_problem(setup, seed, sys); };
+  b.shape_key = "scooter/" + dir + "/" + std::to_string(setup.boundaries);
+  b.summary = "direction=" + dir + " eta=" + std::to_string(setup.boundaries) + " k=8";
+  // The scooter's rates are ~0.01 m/s: its thresholds are the paper's read in cm/s (docs/systems.md).
+  b.learner_defaults = scooter_learner_params;
+  b.default_integrator = "dopri";
+  return b;
+}
+}  // namespace
+
+const SystemDescriptor& scooter_descriptor() {
+  static const SystemDescriptor d{
+      "scooter",
+      "the two-appendage scooting robot, simulated: servo angles x_I, reward +-xdot [m/s]",
+      {key_integer("boundaries", ScooterSetup{}.boundaries, "decision boundaries eta (>= 3)", 1),
+       key_choice("direction", {"forward", "backward"}, "forward", "reward +xdot (forward) or -xdot (backward)"),
+       key_real("servo_rate", ScooterSetup{}.servo_rate, "servo rate w [rad/s]: controllers {-w, 0, w}^2 minus (0, 0)", 0,
+                ScooterParams{}.max_rate, true),
+       key_real("offset_min_fraction", ScooterSetup{}.offset_min_fraction,
+                "offsets stay in [fraction, 1] x h_max", 0, 1, true, true),
+       key_bool("random_offsets", ScooterSetup{}.random_offsets, "initial offsets uniform in (0, h_max); false: at h_max")},
+      build_scooter};
+  return d;
 }
 
 }  // namespace hybridlearn

@@ -2,17 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <memory>
 #include <numbers>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/systems/registry.hpp"
 
 namespace hybridlearn {
 namespace {
 
 int checked_links(int links) {
-  if (links < 1) throw ValidationError("--links", "the serpent needs at least 1 link, got " + std::to_string(links));
+  if (links < 1) throw ValidationError("links", "the serpent needs at least 1 link, got " + std::to_string(links));
   return links;
 }
 
@@ -51,7 +54,7 @@ kernels::SerpentDrag parse_serpent_drag(std::string_view name) {
   using kernels::SerpentDrag;
   for (SerpentDrag d : {SerpentDrag::componentwise, SerpentDrag::isotropic, SerpentDrag::prose, SerpentDrag::literal})
     if (name == to_string(d)) return d;
-  throw ValidationError("--drag", "unknown drag reading '" + std::string(name) +
+  throw ValidationError("drag", "unknown drag reading '" + std::string(name) +
                                       "' (expected componentwise, isotropic, prose or literal)");
 }
 
@@ -78,10 +81,10 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
   const int N = setup.links;
   checked_links(N);
   if (N != system->links())
-    throw ValidationError("--links", "the set-up has " + std::to_string(N) + " links, but the system has " +
+    throw ValidationError("links", "the set-up has " + std::to_string(N) + " links, but the system has " +
                                          std::to_string(system->links()));
   if (setup.controllers < 2 * N)
-    throw ValidationError("--controllers", "k must be at least 2 N = " + std::to_string(2 * N) +
+    throw ValidationError("controllers", "k must be at least 2 N = " + std::to_string(2 * N) +
                                                " (a positive and a negative controller for every joint), got " +
                                                std::to_string(setup.controllers));
   if (!(std::isfinite(setup.offset_min_fraction) && setup.offset_min_fraction > 0.0 &&
@@ -116,6 +119,58 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
   p.params.resize(3 * N);
   p.params << l, m, c;
   return p;
+}
+
+// ---- the registry entry -----------------------------------------------------------------------
+
+namespace {
+SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
+  SerpentSetup setup;
+  setup.links = k.count("links");
+  setup.controllers = k.has("controllers") ? k.count("controllers") : 21 * setup.links;
+  setup.offset_min_fraction = k.real("offset_min_fraction");
+  setup.random_offsets = k.boolean("random_offsets");
+  setup.length = Eigen::VectorXd::Constant(setup.links, k.real("length"));
+  setup.mass = Eigen::VectorXd::Constant(setup.links, k.real("mass"));
+  setup.drag_coeff = Eigen::VectorXd::Constant(setup.links, k.real("drag_coeff"));
+  const std::string& drag = k.choice("drag");
+  const kernels::SerpentDrag reading = parse_serpent_drag(drag);
+  auto sys = cached_system<SerpentSystem>(cache, "serpent/" + std::to_string(setup.links) + "/" + drag, [&] {
+    return std::make_shared<const SerpentSystem>(setup.links, reading);
+  });
+  SystemBuild b;
+  b.system = sys;
+  b.make_problem = [setup, sys](std::uint64_t seed) { return make_serpent_problem(setup, seed, sys); };
+  b.shape_key = "serpent/" + std::to_string(setup.links) + "/" + std::to_string(setup.controllers) + "/" + drag;
+  b.summary = "links=" + std::to_string(setup.links) + " eta=" + std::to_string(2 * setup.links) +
+              " k=" + std::to_string(setup.controllers) + " drag=" + drag;
+  b.learner_defaults = serpent_learner_params;
+  b.default_integrator = "dopri";
+  return b;
+}
+}  // namespace
+
+const SystemDescriptor& serpent_descriptor() {
+  static const SystemDescriptor d = [] {
+    KeySpec controllers{"controllers", KeyType::integer, 1, 2147483647.0};
+    controllers.default_text = "21 x links";
+    controllers.doc = "primitive controllers k (>= 2 links)";
+    return SystemDescriptor{
+        "serpent",
+        "the N-link swimming serpent (Fig. 5): joint angles x_I, eta = 2N axis-aligned boundaries, reward the forward speed",
+        {key_integer("links", SerpentSetup{}.links, "links N (eta = 2N)", 1),
+         controllers,
+         key_choice("drag", {"componentwise", "isotropic", "prose", "literal"}, "componentwise",
+                    "reading of the fin drag (13) (docs/systems.md)"),
+         key_real("offset_min_fraction", SerpentSetup{}.offset_min_fraction,
+                  "boundaries stay at least this fraction of pi from the centre", 0, 1, true, false),
+         key_bool("random_offsets", SerpentSetup{}.random_offsets, "initial offsets uniform in (0, pi); false: at +-pi"),
+         key_real("length", 1.0, "link length l_i, every link", 0, std::numeric_limits<double>::infinity(), true),
+         key_real("mass", 1.0, "link mass m_i, every link", 0, std::numeric_limits<double>::infinity(), true),
+         key_real("drag_coeff", 1.0, "fin constant c_i, every link", 0, std::numeric_limits<double>::infinity())},
+        build_serpent};
+  }();
+  return d;
 }
 
 }  // namespace hybridlearn

@@ -48,31 +48,31 @@ chmod 000 "$W/unreadable.csv" 2>/dev/null
 table=$(cat <<'ROWS'
 k_not_multiple_of_8|--controllers: k must be a positive multiple of 8|train --controllers 30
 eta_too_small|--boundaries: Brockett's x_I is 2-D, so eta must be at least n_I + 1 = 3|train --boundaries 2
-alpha_nan|alpha: must be in (0, 1]|train --alpha nan
-alpha_inf|alpha: must be in (0, 1]|train --alpha inf
-alpha_zero|alpha: must be in (0, 1]|train --alpha 0
-gamma_one|gamma: must be in [0, 1)|train --gamma 1
-gamma_negative|gamma: must be in [0, 1)|train --gamma -0.5
-c_negative|c: must be finite and >= 0|train --c -1
-delta_p_zero|delta_p: must be finite and > 0|train --delta-p 0
-window_too_short|sigma_n2|train --sigma-n2 1
-threshold_zero|sigma_th2: must be finite and > 0|train --sigma-th2 0
-corner_eps_too_big|corner_eps: must be in [0, 0.5)|train --corner-eps 0.7
+alpha_nan|--alpha: must be in (0, 1]|train --alpha nan
+alpha_inf|--alpha: must be in (0, 1]|train --alpha inf
+alpha_zero|--alpha: must be in (0, 1]|train --alpha 0
+gamma_one|--gamma: must be in [0, 1)|train --gamma 1
+gamma_negative|--gamma: must be in [0, 1)|train --gamma -0.5
+c_negative|--c: must be finite and >= 0|train --c -1
+delta_p_zero|--delta-p: must be finite and > 0|train --delta-p 0
+window_too_short|--sigma-n2: must be in [2, 64]|train --sigma-n2 1
+threshold_zero|--sigma-th2: must be finite and > 0|train --sigma-th2 0
+corner_eps_too_big|--corner-eps: must be in [0, 0.5)|train --corner-eps 0.7
 max_hits_negative|--max-hits: must be >= 1|train --max-hits -5
-trials_zero|--trials: must be at least 1|train --trials 0
+trials_zero|--trials: must be in [1, 10000000], got 0|train --trials 0
 threads_negative|--threads: must be >= 0|train --threads -2
-batch_zero|--batch: lanes per batch must be >= 1|train --batch 0
+batch_zero|--batch: must be in [1, 4096], got 0|train --batch 0
 unknown_mode|--mode|train --mode greedy
 unknown_flag|--bogus|train --bogus 1
 non_numeric_seed|--seed|train --seed banana
 unknown_system|--system|train --system snake
 serpent_k_too_small|--controllers: k must be at least 2 N = 10|train --system serpent --links 5 --controllers 9
 serpent_no_links|--links|train --system serpent --links 0
-serpent_drag|--drag: unknown drag reading 'wet'|train --system serpent --links 3 --drag wet
+serpent_drag|--drag: unknown value 'wet' (expected componentwise, isotropic, prose, literal)|train --system serpent --links 3 --drag wet
 analytic_on_serpent|--integrator: the analytic integrator needs a closed-form flow|train --system serpent --links 3 --integrator analytic
-unknown_integrator|--integrator: unknown integrator 'euler'|train --integrator euler
+unknown_integrator|--integrator: unknown value 'euler' (expected analytic, dopri, cvode)|train --integrator euler
 rtol_negative|--rtol: must be finite and > 0|train --integrator cvode --rtol -1
-orientation_on_serpent|learn_orientation: needs a planar x_I|train --system serpent --links 3 --mode oriented
+orientation_on_serpent|--learn-orientation: needs a planar x_I|train --system serpent --links 3 --mode oriented
 scooter_direction|--direction|train --system scooter --direction sideways
 trace_unwritable|--trace: cannot write '/nonexistent/dir/t.csv'|train --trace /nonexistent/dir/t.csv
 controls_missing|--controls: cannot read '/nonexistent.csv'|simulate --links 3 --controls /nonexistent.csv
@@ -96,13 +96,13 @@ sweep_k|k.toml:6: system.controllers: k must be a positive multiple of 8|sweep @
 sweep_eta|eta.toml:6: system.boundaries: Brockett's x_I is 2-D|sweep @W@/eta.toml --out @W@/x
 sweep_unknown_system|system.toml:5: system.name: unknown system 'snake'|sweep @W@/system.toml --out @W@/x
 sweep_serpent_k|serpent_k.toml:7: system.controllers: k must be at least 2 N = 8|sweep @W@/serpent_k.toml --out @W@/x
-sweep_serpent_mass|system.mass: link 1 is 0.000000, must be > 0|sweep @W@/serpent_mass.toml --out @W@/x
+sweep_serpent_mass|serpent_mass.toml:7: system.mass: must be finite and > 0, got 0|sweep @W@/serpent_mass.toml --out @W@/x
 sweep_foreign_key|foreign_key.toml:6: system.links: unknown key for system 'brockett'|sweep @W@/foreign_key.toml --out @W@/x
 sweep_duplicate_key|duplicate.toml:3|sweep @W@/duplicate.toml --out @W@/x
 sweep_grid_value|grid.toml:11: learner.alpha: must be in (0, 1]|sweep @W@/grid.toml --out @W@/x
-sweep_integrator|integrator.toml:11: integrator.name: unknown integrator 'rk4'|sweep @W@/integrator.toml --out @W@/x
+sweep_integrator|integrator.toml:11: integrator.name: unknown value 'rk4' (expected analytic, dopri, cvode)|sweep @W@/integrator.toml --out @W@/x
 sweep_rtol|rtol.toml:12: integrator.rtol: must be finite and > 0|sweep @W@/rtol.toml --out @W@/x
-sweep_scooter_direction|scooter.toml:6: system.direction: expected forward or backward|sweep @W@/scooter.toml --out @W@/x
+sweep_scooter_direction|scooter.toml:6: system.direction: unknown value 'up' (expected forward, backward)|sweep @W@/scooter.toml --out @W@/x
 sweep_out_unwritable|--out: cannot create directory '/proc/hybridlearn-out'|sweep @W@/ok.toml --out /proc/hybridlearn-out
 sweep_out_is_a_file|--out: cannot create directory|sweep @W@/ok.toml --out @W@/a_file
 sweep_exists|already exists (add --resume|sweep @W@/ok.toml --out @W@/done
@@ -118,6 +118,11 @@ merge_bad_manifest|manifest.json: not valid JSON|merge @W@/manifest --out @W@/me
 robot_no_port|--port: cannot open '/nonexistent/tty'|robot --port /nonexistent/tty
 robot_bad_baud|--baud: 12345 is not supported|robot --port /dev/null --baud 12345
 no_subcommand|A subcommand is required|
+max_hits_zero|--max-hits: must be >= 1, got 0|train --max-hits 0
+controllers_zero|--controllers: must be >= 1, got 0|train --controllers 0
+foreign_system_flag|--links: unknown key for system 'brockett'|train --system brockett --links 5
+robot_mode|--mode: 'oriented' is not supported by robot (supported: value, literal)|robot --port /dev/null --mode oriented
+bool_word|--tune-offsets: expected true or false, got 'yes'|train --tune-offsets yes
 ROWS
 )
 if [ "$(id -u)" -ne 0 ]; then  # root reads any file, so this row only means something for users

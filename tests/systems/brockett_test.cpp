@@ -50,7 +50,7 @@ TEST(Brockett, BadSetupNamesTheOption) {
     make_brockett_problem(s, 1, testing::brockett());
     FAIL();
   } catch (const ValidationError& e) {
-    EXPECT_EQ(e.culprit(), "--controllers");
+    EXPECT_EQ(e.culprit(), "controllers");
   }
   s = BrockettSetup{};
   s.boundaries = 2;
@@ -58,7 +58,7 @@ TEST(Brockett, BadSetupNamesTheOption) {
     make_brockett_problem(s, 1, testing::brockett());
     FAIL();
   } catch (const ValidationError& e) {
-    EXPECT_EQ(e.culprit(), "--boundaries");
+    EXPECT_EQ(e.culprit(), "boundaries");
   }
 }
 

@@ -50,7 +50,7 @@ TEST(Scooter, Dimensions) {
   EXPECT_EQ(s.lower()[1], s.params().theta_min[1]);
   EXPECT_EQ(s.upper()[0], s.params().theta_max[0]);
   EXPECT_EQ(s.upper()[1], s.params().theta_max[1]);
-  EXPECT_EQ(culprit_of([] { ScooterSystem bad({}, 0); }), "--direction");
+  EXPECT_EQ(culprit_of([] { ScooterSystem bad({}, 0); }), "direction");
   EXPECT_EQ(culprit_of([] {
               ScooterParams p;
               p.mass = -1;
@@ -424,13 +424,13 @@ TEST(Scooter, ProblemShape) {
   auto bad = [&](ScooterSetup st) { return culprit_of([&] { make_scooter_problem(st, 1, sys); }); };
   ScooterSetup st;
   st.direction = -1;
-  EXPECT_EQ(bad(st), "--direction");
+  EXPECT_EQ(bad(st), "direction");
   st = {};
   st.boundaries = 2;
-  EXPECT_EQ(bad(st), "--boundaries");
+  EXPECT_EQ(bad(st), "boundaries");
   st = {};
   st.servo_rate = 100.0;
-  EXPECT_EQ(bad(st), "--servo-rate");
+  EXPECT_EQ(bad(st), "servo_rate");
   EXPECT_EQ(culprit_of([] { make_scooter_problem({}, 1, nullptr); }), "system");
 }
 

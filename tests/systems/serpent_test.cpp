@@ -57,16 +57,16 @@ TEST(Serpent, Dimensions) {
 }
 
 TEST(Serpent, NeedsALink) {
-  EXPECT_EQ(culprit_of([] { SerpentSystem s(0); }), "--links");
-  EXPECT_EQ(culprit_of([] { SerpentSystem s(-3); }), "--links");
+  EXPECT_EQ(culprit_of([] { SerpentSystem s(0); }), "links");
+  EXPECT_EQ(culprit_of([] { SerpentSystem s(-3); }), "links");
 }
 
 TEST(Serpent, DragNamesRoundTrip) {
   for (SerpentDrag d : {SerpentDrag::componentwise, SerpentDrag::isotropic, SerpentDrag::prose, SerpentDrag::literal})
     EXPECT_EQ(parse_serpent_drag(to_string(d)), d);
   EXPECT_EQ(to_string(SerpentDrag::componentwise), "componentwise");
-  EXPECT_EQ(culprit_of([] { parse_serpent_drag("quadratic"); }), "--drag");
-  EXPECT_EQ(culprit_of([] { parse_serpent_drag(""); }), "--drag");
+  EXPECT_EQ(culprit_of([] { parse_serpent_drag("quadratic"); }), "drag");
+  EXPECT_EQ(culprit_of([] { parse_serpent_drag(""); }), "drag");
 }
 
 // The system's flow is the fast kernel.
@@ -169,9 +169,9 @@ TEST(Serpent, FixedOffsetsSitAtTheBounds) {
 TEST(Serpent, BadSetupNamesTheCulprit) {
   const auto sys = serpent(5);
   auto make = [&](SerpentSetup s) { return [s, sys] { make_serpent_problem(s, 1, sys); }; };
-  EXPECT_EQ(culprit_of(make(setup_for(5, 9))), "--controllers");
-  EXPECT_EQ(culprit_of(make(setup_for(4, 20))), "--links");  // does not match the system
-  EXPECT_EQ(culprit_of(make(setup_for(0, 20))), "--links");
+  EXPECT_EQ(culprit_of(make(setup_for(5, 9))), "controllers");
+  EXPECT_EQ(culprit_of(make(setup_for(4, 20))), "links");  // does not match the system
+  EXPECT_EQ(culprit_of(make(setup_for(0, 20))), "links");
   EXPECT_EQ(culprit_of([] { make_serpent_problem(setup_for(5, 20), 1, nullptr); }), "system");
   for (double f : {0.0, -0.1, 1.5, std::nan("")}) {
     SerpentSetup s = setup_for(5, 20);

@@ -26,10 +26,4 @@ class ValidationError : public Error {
   std::string reason_;
 };
 
-// A numerical integration failed (CVODE error flag, non-finite state, no boundary hit in time).
-class IntegrationError : public Error {
- public:
-  using Error::Error;
-};
-
 }  // namespace hybridlearn

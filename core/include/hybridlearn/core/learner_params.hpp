@@ -4,6 +4,10 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <utility>
+#include <vector>
+
+#include "hybridlearn/core/schema.hpp"
 
 namespace hybridlearn {
 
@@ -89,15 +93,12 @@ inline bool tuning_enabled(const LearnerParams& p) {
   return p.tune_offsets || p.learn_orientation || p.learn_controllers;
 }
 
-// A named bundle of readings: "value" (default), "literal", and beyond the paper "oriented"
-// (value + tuning of the cycle's boundary offsets and orientations) and "adaptive" (oriented +
-// the cycle's controller directions).
-struct LearnerMode {
-  std::string name;
-  ExplorationRule exploration;
-  BoundaryStep step;
-};
-LearnerParams apply_mode(LearnerParams p, std::string_view mode);  // throws ValidationError on an unknown name
+// The modes: named bundles of readings. "value" (default) and "literal" are readings of the
+// paper; beyond it, "oriented" (value + tuning of the converged cycle's boundary offsets and
+// orientations, sigma_th = 0.05) and "adaptive" (oriented + the cycle's controller directions).
+const std::vector<std::string>& learner_modes();
+// The mode's readings written over p (throws ValidationError("mode", ...) on an unknown name).
+LearnerParams apply_mode(LearnerParams p, std::string_view mode);
 std::string_view to_string(ExplorationRule r);
 std::string_view to_string(BoundaryStep s);
 std::string_view to_string(RewardKind r);
@@ -105,7 +106,31 @@ ExplorationRule parse_exploration(std::string_view s);
 BoundaryStep parse_boundary_step(std::string_view s);
 RewardKind parse_reward(std::string_view s);
 
-// Throws ValidationError naming the parameter (e.g. "alpha: must be in (0, 1], got nan").
+// ---- the learner's keys (section "learner"): one entry per LearnerParams member, plus "mode" ----
+struct LearnerKey {
+  KeySpec spec;
+  void (*set)(LearnerParams&, const KeyValue&);  // null for "mode" (a bundle, see resolve_learner_params)
+  KeyValue (*get)(const LearnerParams&);
+};
+const std::vector<LearnerKey>& learner_keys();
+std::vector<KeySpec> learner_key_specs();  // the specs alone, in the same order
+
+// The one order in which a learner's parameters are formed, for train, sweeps and the robot alike:
+// the library's defaults, then the mode's bundle, then the system's learner defaults (e.g. the
+// serpent's reward and budget, the scooter's unit scaling), then the keys given explicitly; then
+// validation. `explicit_keys` are (learner key, value) pairs, already type- and range-checked or
+// not (they are checked here); errors name the key ("alpha: must be in (0, 1], got 0").
+using LearnerDefaults = LearnerParams (*)(LearnerParams);
+LearnerParams resolve_learner_params(std::string_view mode, LearnerDefaults system_defaults,
+                                     const std::vector<std::pair<std::string, KeyValue>>& explicit_keys);
+
+class HybridSystem;
+// What needs both the system and the parameters: learn_orientation / learn_controllers need a
+// planar x_I with f_I = u. Throws ValidationError naming the key.
+void check_params_fit(const HybridSystem& system, const LearnerParams& p);
+
+// Throws ValidationError naming the parameter (e.g. "alpha: must be in (0, 1], got nan"): every
+// key's range from learner_keys(), then the rules that tie keys together.
 void validate_params(const LearnerParams& p);
 
 }  // namespace hybridlearn

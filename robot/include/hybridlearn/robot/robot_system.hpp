@@ -9,6 +9,7 @@
 #include <memory>
 
 #include "hybridlearn/core/hybrid_system.hpp"
+#include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
 
 namespace hybridlearn::robot {
@@ -44,5 +45,10 @@ struct RobotSetup {
 // `seed` (RngStream::instance) as for Brockett. The initial state is the centre (the plant
 // replaces it with the robot's reported position). Throws ValidationError naming the option.
 LearningProblem make_robot_problem(const RobotSetup& setup, std::uint64_t seed, std::shared_ptr<const RobotSystem> system);
+
+// The robot's learner defaults (applied after the mode, before explicit keys): a real robot's
+// budget is minutes, not hours, and a segment of 30 s without a crossing means a stuck servo.
+LearnerParams robot_learner_params(LearnerParams p);
+std::string robot_learner_defaults_text();  // the same in words, for --help
 
 }  // namespace hybridlearn::robot

@@ -28,6 +28,9 @@
 #include "hybridlearn/core/hybrid_system.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
+#include "hybridlearn/core/schema.hpp"
+#include "hybridlearn/integrators/factory.hpp"
+#include "hybridlearn/systems/registry.hpp"
 
 namespace hybridlearn {
 
@@ -37,8 +40,7 @@ class ConfigError : public ValidationError {
   using ValidationError::ValidationError;
 };
 
-using ConfigValue = std::variant<std::int64_t, double, bool, std::string>;
-std::string to_string(const ConfigValue& v);  // canonical text: integers, %.17g doubles, true/false, raw strings
+using ConfigValue = KeyValue;
 
 struct Setting {
   ConfigValue value;
@@ -46,11 +48,6 @@ struct Setting {
 };
 // "section.key" -> setting, for the sections system, learner and integrator.
 using Settings = std::map<std::string, Setting>;
-
-struct IntegratorSpec {
-  std::string name;        // analytic, dopri or cvode
-  double rtol = 0, atol = 0;  // 0: the integrator's default
-};
 
 // One grid point, resolved: everything needed to build its learners.
 struct SweepPoint {
@@ -61,11 +58,15 @@ struct SweepPoint {
   LearnerParams params;
   IntegratorSpec integrator;
   std::string shape_key;  // learners of points with equal keys may share a batch
+  std::string summary;    // the system's shape in words ("eta=4 k=32")
 };
 
 enum class SeedScheme : std::uint8_t {
   per_trial,    // seed = derive_seed(seed, trial): every grid point sees the same trials (paired comparisons)
   per_learner,  // seed = derive_seed(seed, learner index): independent trials everywhere
+  // `train`'s: a run of one trial uses the seed itself (`train --seed 5` is learner 5's problem);
+  // more trials are per_trial. Not offered in TOML.
+  train,
 };
 
 struct SweepConfig {
@@ -79,7 +80,7 @@ struct SweepConfig {
   bool wall_time = true;    // write the wall_s column (off: results.csv is bit-identical run to run)
   std::vector<std::string> coord_names;  // one results column per grid key path
   std::vector<SweepPoint> points;
-  std::string canonical_json;  // the parsed configuration (everything that affects results)
+  std::string canonical_json;  // the resolved configuration (everything that affects results)
   std::string config_hash;     // 16 hex digits of a 64-bit FNV-1a hash of canonical_json
 
   int learner_count() const { return static_cast<int>(points.size()) * trials; }
@@ -88,14 +89,35 @@ struct SweepConfig {
   std::uint64_t seed_of(int learner) const;
 };
 
-// Largest sizes a sweep may ask for: a typo such as controllers = 3200000 is an error, not an
-// out-of-memory kill. (The library itself has no such limits.)
+// Largest sizes a sweep (and train, a one-point sweep) may ask for: a typo such as controllers =
+// 3200000 is an error, not an out-of-memory kill. (The library itself has no such limits.)
 struct SweepLimits {
   int max_boundaries = 1024;
   int max_controllers = 65536;
   int max_links = 256;
   int max_points = 10000;
 };
+
+// The sweep's root keys (name, seed, trials, seeds, batch) and [output] keys (traces, wall_time).
+const std::vector<KeySpec>& sweep_root_keys();
+const std::vector<KeySpec>& sweep_output_keys();
+// Every key of the schema as Markdown tables, one per section and per system: what
+// `hybridlearn help keys` prints and docs/sweeps.md holds.
+std::string keys_markdown();
+
+// Resolves one point's settings ("section.key" -> value): the system through the registry, the
+// learner's parameters in the one order (mode, system defaults, explicit keys), the integrator;
+// then builds the problem of `probe_seed` once, so that a bad set-up fails here. Errors name the
+// key path ("learner.alpha: must be in (0, 1], got 0"); `systems` shares equal systems.
+SweepPoint resolve_point(Settings settings, std::uint64_t probe_seed, SystemCache& systems, const SweepLimits& limits = {});
+
+// A sweep of one point and `trials` learners (`hybridlearn train` runs one): the same
+// SweepConfig that a TOML file without a grid gives.
+SweepConfig single_point_sweep(Settings settings, std::uint64_t seed, int trials, SeedScheme seeds, int batch,
+                               const SweepLimits& limits = {});
+
+// Fills canonical_json and config_hash from the resolved points (every sweep, parsed or built).
+void finish_sweep_config(SweepConfig& c);
 
 // Parses and fully validates (every point's problem is built once for its first trial).
 SweepConfig parse_sweep_config(const std::string& path, const SweepLimits& limits = {});

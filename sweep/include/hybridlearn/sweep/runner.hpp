@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
 
 namespace hybridlearn {
@@ -68,12 +69,20 @@ SweepSummary run_sweep(const SweepConfig& config, const SweepOptions& options);
 std::vector<int> shard_learners(const SweepConfig& config, ShardSpec shard);
 // Where a shard's files go: out_dir itself, or out_dir/shard-I-of-N when the sweep is sharded.
 std::string shard_dir(const std::string& out_dir, ShardSpec shard);
-IntegratorFactory make_integrator_factory(const IntegratorSpec& spec);
+
+struct RunOptions {
+  int threads = 0;  // 0: all hardware threads
+  int batch = 0;    // learners per batch; 0: the config's
+  std::string trace_dir;   // the traces of config.traces go to trace_dir/learner-<i>.csv ...
+  std::string trace_file;  // ... or, when set, learner 0's trace goes here (train --trace)
+  std::string trace_culprit = "output.traces";  // names the trace in an error
+  const std::atomic<bool>* cancel = nullptr;    // set to stop after the running batches
+};
 
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
 using RowCallback = std::function<void(int learner, const std::string& row, const LaneResult& result)>;
-void run_learners(const SweepConfig& config, const std::vector<int>& learners, int threads, int batch,
-                  const std::string& trace_dir, const std::atomic<bool>* cancel, const RowCallback& on_row);
+void run_learners(const SweepConfig& config, const std::vector<int>& learners, const RunOptions& options,
+                  const RowCallback& on_row);
 
 // Owns one sweep directory: results.csv rows (resumed and new) and manifest.json.
 class SweepWriter {

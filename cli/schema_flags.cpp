@@ -1,0 +1,71 @@
+#include "schema_flags.hpp"
+
+#include "hybridlearn/core/error.hpp"
+
+namespace hybridlearn::cli {
+namespace {
+
+std::string help_of(const KeySpec& k, const std::string& note) {
+  std::string h = k.doc;
+  const std::string def = k.default_text.empty() && k.default_value ? to_string(*k.default_value) : k.default_text;
+  if (!def.empty()) h += " (default " + def + ")";
+  if (const std::string r = range_text(k); !r.empty()) h += "; " + r;
+  return h + note;
+}
+
+}  // namespace
+
+void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note) {
+  for (const KeySpec& k : keys) {
+    const std::string path = section + "." + k.name;
+    if (entries_.count(path)) continue;
+    std::string names = flag_of(section, k.name);
+    for (const auto& a : k.aliases) names += ",--" + a;
+    Entry& e = entries_[path];
+    e.section = section;
+    e.spec = k;
+    e.option = app.add_option(names, e.text, help_of(k, note));
+  }
+}
+
+void SchemaFlags::add_system_keys(CLI::App& app) {
+  std::map<std::string, std::string> systems_of;  // key -> "brockett, scooter"
+  for (const auto& d : system_registry())
+    for (const auto& k : d.keys) systems_of[k.name] += (systems_of[k.name].empty() ? "" : ", ") + d.name;
+  for (const auto& d : system_registry())
+    for (const auto& k : d.keys) add(app, "system", {k}, " [" + systems_of[k.name] + "]");
+}
+
+Settings SchemaFlags::given() const {
+  Settings s;
+  for (const auto& [path, e] : entries_) {
+    if (e.option->count() == 0) continue;
+    try {
+      // System keys are checked against the chosen system when it is built (SystemKeys);
+      // here only the word's type, so that a key of another system is named as such.
+      KeySpec type_only = e.spec;
+      if (e.section == "system") type_only = KeySpec{e.spec.name, e.spec.type};
+      s[path] = Setting{parse_value(type_only, e.text), 0};
+    } catch (const ValidationError& err) {
+      throw ValidationError(flag_of(e.section, e.spec.name), err.reason());
+    }
+  }
+  return s;
+}
+
+bool SchemaFlags::was_given(const std::string& path) const {
+  auto it = entries_.find(path);
+  return it != entries_.end() && it->second.option->count() > 0;
+}
+
+std::string flag_for_culprit(const std::string& culprit) {
+  const auto dot = culprit.find('.');
+  if (dot == std::string::npos || culprit.find(' ') != std::string::npos) return culprit;
+  const std::string section = culprit.substr(0, dot);
+  if (section != "system" && section != "learner" && section != "integrator") return culprit;
+  return flag_of(section, culprit.substr(dot + 1));
+}
+
+void rethrow_as_flag(const ValidationError& e) { throw ValidationError(flag_for_culprit(e.culprit()), e.reason()); }
+
+}  // namespace hybridlearn::cli

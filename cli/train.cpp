@@ -1,0 +1,185 @@
+#include "train.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/sweep/results.hpp"
+#include "hybridlearn/sweep/runner.hpp"
+
+namespace hybridlearn::cli {
+namespace {
+
+double mean_of(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? NAN : s / static_cast<double>(v.size());
+}
+double std_of(const std::vector<double>& v) {
+  if (v.size() < 2) return 0.0;
+  const double m = mean_of(v);
+  double s = 0;
+  for (double x : v) s += (x - m) * (x - m);
+  return std::sqrt(s / static_cast<double>(v.size() - 1));
+}
+
+std::int64_t root_value(const char* key, const std::string& text) {
+  try {
+    return as_integer(parse_value(*find_key(sweep_root_keys(), key), text));
+  } catch (const ValidationError& e) {
+    throw ValidationError(std::string("--") + key, e.reason());
+  }
+}
+
+// The one-point sweep the flags describe (errors name flags).
+SweepConfig train_config(const TrainOptions& o) {
+  Settings s = o.flags.given();
+  if (!s.count("system.name")) s["system.name"] = Setting{std::string("brockett"), 0};
+  const auto seed = static_cast<std::uint64_t>(root_value("seed", o.seed));
+  const int trials = static_cast<int>(root_value("trials", o.trials));
+  const int batch = static_cast<int>(root_value("batch", o.batch));
+  if (o.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
+  try {
+    return single_point_sweep(std::move(s), seed, trials, SeedScheme::train, batch);
+  } catch (const ValidationError& e) {
+    rethrow_as_flag(e);
+  }
+}
+
+struct Tally {
+  std::vector<double> iters, rates, pct, pct_bound;
+  int failed = 0, not_conv = 0;
+  long hits = 0, steps = 0, rhs = 0;
+};
+
+// One trial's line after "trial i (seed s): ".
+std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::vector<ReferenceRate>& refs, bool cm_per_s,
+                       Tally& t) {
+  std::string line = r.converged ? "converged after " + std::to_string(r.iterations) + " iterations"
+                                 : "not converged within " + std::to_string(p.max_hits) + " hits";
+  char buf[256];
+  std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
+  line += buf;
+  if (r.tune_start >= 0) {
+    std::snprintf(buf, sizeof buf, " (cycle tuned from hit %ld: %ld of %ld moves kept, last measured %.4f)", r.tune_start,
+                  r.tune_accepted, r.tune_trials, r.tune_rate);
+    line += buf;
+  }
+  if (cm_per_s) {  // rates are in m/s; speeds read better in cm/s
+    std::snprintf(buf, sizeof buf, " m/s = %.3f cm/s, %.1f %% of the %s %.3f cm/s", 100.0 * r.greedy_rate,
+                  100.0 * r.greedy_rate / refs[0].rate, refs[0].name.c_str(), 100.0 * refs[0].rate);
+    line += buf;
+    t.pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
+  }
+  if (refs.size() >= 2) {
+    t.pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
+    t.pct_bound.push_back(100.0 * r.greedy_rate / refs[1].rate);
+    std::snprintf(buf, sizeof buf, " = %.1f %% of the %s, %.1f %% of the %s %.4f", t.pct.back(), refs[0].name.c_str(),
+                  t.pct_bound.back(), refs[1].name.c_str(), refs[1].rate);
+    line += buf;
+  }
+  return line;
+}
+
+void print_summary(const Tally& t, int trials, bool cm_per_s, const std::vector<ReferenceRate>& refs) {
+  std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %d failed; "
+              "greedy rate %.4f +- %.4f",
+              trials, t.iters.size(), mean_of(t.iters), t.not_conv, t.failed, mean_of(t.rates), std_of(t.rates));
+  if (cm_per_s)
+    std::printf(" m/s = %.3f +- %.3f cm/s; %% of the %s %.1f +- %.1f", 100.0 * mean_of(t.rates), 100.0 * std_of(t.rates),
+                refs[0].name.c_str(), mean_of(t.pct), std_of(t.pct));
+  else if (!t.pct.empty())
+    std::printf("; %% of sinusoid %.1f +- %.1f; %% of bound %.1f +- %.1f", mean_of(t.pct), std_of(t.pct),
+                mean_of(t.pct_bound), std_of(t.pct_bound));
+  std::printf("\n");
+}
+
+void write_results(const std::string& path, const SweepConfig& c, const std::vector<std::string>& rows) {
+  std::ofstream out(path, std::ios::binary);
+  out << results_header(c.coord_names, c.wall_time) << "\n";
+  for (const auto& r : rows) out << r;
+  out.close();
+  if (!out) throw ValidationError("--results", "cannot write '" + path + "'");
+}
+
+}  // namespace
+
+void add_train_options(CLI::App& sub, TrainOptions& o) {
+  std::string systems;
+  for (const auto& d : system_registry()) systems += (systems.empty() ? "" : ", ") + d.name;
+  KeySpec system{"name", KeyType::choice};
+  system.doc = "system to learn: " + systems;
+  system.default_text = "brockett";
+  o.flags.add(sub, "system", {system});
+  o.flags.add_system_keys(sub);
+  sub.add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")->capture_default_str();
+  sub.add_option("--trials", o.trials, "Learners to run; with more than one, learner i uses a seed derived from (seed, i)")
+      ->capture_default_str();
+  sub.add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
+  sub.add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str();
+  sub.add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
+  sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
+  sub.add_option("--results", o.results, "Write every learner's row, as a sweep's results.csv has it, to this file");
+  o.flags.add(sub, "learner", learner_key_specs());
+  o.flags.add(sub, "integrator", integrator_keys());
+}
+
+int run_train(const TrainOptions& o) {
+  const SweepConfig c = train_config(o);
+  const SweepPoint& pt = c.points[0];
+  std::vector<int> all(static_cast<std::size_t>(c.trials));
+  for (int i = 0; i < c.trials; ++i) all[static_cast<std::size_t>(i)] = i;
+  std::vector<LaneResult> results(all.size());
+  std::vector<std::string> rows(all.size());
+  RunOptions ro;
+  ro.threads = o.threads;
+  ro.trace_file = o.trace;
+  ro.trace_culprit = "--trace";
+  const auto t0 = std::chrono::steady_clock::now();
+  run_learners(c, all, ro, [&](int i, const std::string& row, const LaneResult& r) {
+    results[static_cast<std::size_t>(i)] = r;
+    rows[static_cast<std::size_t>(i)] = row;
+  });
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!o.results.empty()) write_results(o.results, c, rows);
+
+  const LearnerParams& p = pt.params;
+  const std::string system = to_string(pt.settings.at("system.name").value);
+  const auto mode_it = pt.settings.find("learner.mode");
+  const std::string mode = mode_it == pt.settings.end() ? "value" : to_string(mode_it->second.value);
+  std::printf("hybridlearn train: system=%s %s mode=%s (exploration=%s, boundary-step=%s, reward=%s) "
+              "integrator=%s seed=%llu trials=%d\n",
+              system.c_str(), pt.summary.c_str(), mode.c_str(), std::string(to_string(p.exploration)).c_str(),
+              std::string(to_string(p.step)).c_str(), std::string(to_string(p.reward)).c_str(), pt.integrator.name.c_str(),
+              static_cast<unsigned long long>(c.seed), c.trials);
+  const std::vector<ReferenceRate> refs = pt.system->references();
+  const bool cm_per_s = system == "scooter";
+  Tally t;
+  for (int i = 0; i < c.trials; ++i) {
+    const LaneResult& r = results[static_cast<std::size_t>(i)];
+    t.hits += r.learning_hits;
+    t.steps += r.integrator_steps;
+    t.rhs += r.rhs_evals;
+    const auto seed = static_cast<unsigned long long>(r.seed);
+    if (r.failed) {
+      ++t.failed;
+      std::printf("trial %d (seed %llu): FAILED: %s\n", i + 1, seed, r.failure.c_str());
+      continue;
+    }
+    if (r.converged) t.iters.push_back(static_cast<double>(r.iterations));
+    else ++t.not_conv;
+    t.rates.push_back(r.greedy_rate);
+    const std::string line = trial_line(r, p, refs, cm_per_s, t);
+    if (c.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, seed, line.c_str());
+  }
+  if (c.trials > 1) print_summary(t, c.trials, cm_per_s, refs);
+  std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s; %.1f integrator steps and %.1f right-hand "
+              "sides per update, evaluation included)\n",
+              wall, t.hits, t.hits / wall, static_cast<double>(t.steps) / std::max(1L, t.hits),
+              static_cast<double>(t.rhs) / std::max(1L, t.hits));
+  return t.failed ? 1 : 0;
+}
+
+}  // namespace hybridlearn::cli

@@ -1,0 +1,26 @@
+#pragma once
+// `hybridlearn train`: a one-point sweep (sweep/config.hpp single_point_sweep) run on the same
+// code as `hybridlearn sweep`, with a summary for a person instead of a results directory. Its
+// system, learner and integrator flags come from the parameter schema.
+#include <cstdint>
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "schema_flags.hpp"
+
+namespace hybridlearn::cli {
+
+struct TrainOptions {
+  std::string seed = "1", trials = "1", batch = "8";  // checked against the sweep's root keys
+  int threads = 0;
+  std::string trace;    // learner 0's per-hit trace
+  std::string results;  // results.csv rows of every learner (the sweep's format)
+  bool list_trials = false;
+  SchemaFlags flags;
+};
+
+void add_train_options(CLI::App& sub, TrainOptions& o);
+int run_train(const TrainOptions& o);
+
+}  // namespace hybridlearn::cli

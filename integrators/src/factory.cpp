@@ -1,0 +1,58 @@
+#include "hybridlearn/integrators/factory.hpp"
+
+#include <limits>
+#include <memory>
+
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/integrators/analytic.hpp"
+#include "hybridlearn/integrators/cvode_integrator.hpp"
+#include "hybridlearn/integrators/dopri.hpp"
+
+namespace hybridlearn {
+
+const std::vector<KeySpec>& integrator_keys() {
+  static const std::vector<KeySpec> keys = [] {
+    KeySpec name{"name", KeyType::choice};
+    name.choices = {"analytic", "dopri", "cvode"};
+    name.default_text = "the system's (analytic for Brockett, else dopri)";
+    name.doc = "exact segments (closed-form flows), batched Dormand-Prince, or SUNDIALS CVODE";
+    KeySpec rtol{"rtol", KeyType::real, 0, std::numeric_limits<double>::infinity(), true};
+    rtol.default_text = "1e-6 dopri, 1e-8 cvode";
+    rtol.doc = "relative tolerance";
+    KeySpec atol = rtol;
+    atol.name = "atol";
+    atol.default_text = "1e-9 dopri, 1e-10 cvode";
+    atol.doc = "absolute tolerance";
+    return std::vector<KeySpec>{name, rtol, atol};
+  }();
+  return keys;
+}
+
+void check_integrator(const IntegratorSpec& spec, const HybridSystem& system) {
+  check_value(integrator_keys()[0], KeyValue{spec.name});
+  // 0 stands for "the integrator's default" only when the key was not given; a given value is checked.
+  if (spec.rtol != 0) check_value(integrator_keys()[1], KeyValue{spec.rtol});
+  if (spec.atol != 0) check_value(integrator_keys()[2], KeyValue{spec.atol});
+  if (spec.name == "analytic" && !system.has_closed_form())
+    throw ValidationError("name", "the analytic integrator needs a closed-form flow; system '" + std::string(system.name()) +
+                                      "' has none (use dopri or cvode)");
+}
+
+IntegratorFactory make_integrator_factory(const IntegratorSpec& spec) {
+  if (spec.name == "analytic") return [] { return std::make_unique<AnalyticIntegrator>(); };
+  if (spec.name == "cvode") {
+    CvodeOptions co;
+    if (spec.rtol > 0) co.rtol = spec.rtol;
+    if (spec.atol > 0) co.atol = spec.atol;
+    return [co] { return std::make_unique<CvodeIntegrator>(co); };
+  }
+  if (spec.name == "dopri") {
+    DopriOptions d;
+    if (spec.rtol > 0) d.rtol = spec.rtol;
+    if (spec.atol > 0) d.atol = spec.atol;
+    return [d] { return std::make_unique<BatchedDopriIntegrator>(d); };
+  }
+  throw ValidationError("name", "unknown integrator '" + spec.name + "' (expected analytic, dopri or cvode)");
+}
+
+}  // namespace hybridlearn

@@ -1,0 +1,57 @@
+#include "hybridlearn/systems/registry.hpp"
+
+#include <climits>
+
+#include "hybridlearn/core/error.hpp"
+
+namespace hybridlearn {
+
+SystemKeys::SystemKeys(const SystemDescriptor& system, std::map<std::string, KeyValue> given)
+    : system_(&system), given_(std::move(given)) {
+  for (const auto& [key, v] : given_) {
+    const KeySpec* spec = find_key(system.keys, key);
+    if (!spec)
+      throw ValidationError(key, "unknown key for system '" + system.name + "' (expected one of " + key_names(system.keys) + ")");
+    check_value(*spec, v);
+  }
+}
+
+const KeyValue& SystemKeys::value(const std::string& key) const {
+  if (auto it = given_.find(key); it != given_.end()) return it->second;
+  const KeySpec* spec = find_key(system_->keys, key);
+  if (!spec || !spec->default_value) throw Error("system '" + system_->name + "' read key '" + key + "' without a default");
+  return *spec->default_value;
+}
+
+int SystemKeys::count(const std::string& key) const {
+  const std::int64_t v = integer(key);
+  if (v < INT_MIN || v > INT_MAX) throw ValidationError(key, "integer out of range, got " + std::to_string(v));
+  return static_cast<int>(v);
+}
+
+namespace {
+std::vector<SystemDescriptor>& registry() {
+  static std::vector<SystemDescriptor> list = {brockett_descriptor(), serpent_descriptor(), scooter_descriptor()};
+  return list;
+}
+}  // namespace
+
+const std::vector<SystemDescriptor>& system_registry() { return registry(); }
+
+const SystemDescriptor& find_system(const std::string& name) {
+  std::string names;
+  for (const auto& d : registry()) {
+    if (d.name == name) return d;
+    names += (names.empty() ? "" : ", ") + d.name;
+  }
+  throw ValidationError("name", "unknown system '" + name + "' (available: " + names + ")");
+}
+
+void register_system(SystemDescriptor descriptor) {
+  if (descriptor.name.empty() || !descriptor.build) throw ValidationError("name", "a system needs a name and a build function");
+  for (const auto& d : registry())
+    if (d.name == descriptor.name) throw ValidationError("name", "a system named '" + d.name + "' is already registered");
+  registry().push_back(std::move(descriptor));
+}
+
+}  // namespace hybridlearn
