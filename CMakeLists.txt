@@ -57,6 +57,7 @@ add_library(hybridlearn
   core/src/robot_serial_port.cpp
   core/src/robot_system.cpp
   core/src/serpent.cpp
+  core/src/simulator.cpp
   core/src/scooter.cpp
   core/src/sweep_config.cpp
   core/src/sweep_results.cpp

@@ -122,9 +122,8 @@ int run_robot(RobotOptions o) {
       std::vector<double> g(static_cast<std::size_t>(o.boundaries));
       const double x[2] = {batch.x[batch.at(0, 0)], batch.x[batch.at(1, 0)]};
       lane_guards(batch, 0, x, 1, g.data());
-      for (int i = 0; i < o.boundaries; ++i)
-        if (g[static_cast<std::size_t>(i)] >= 0.0)
-          throw ValidationError("robot", "the servos start at (" + std::to_string(x[0]) + ", " + std::to_string(x[1]) +
+      if (const int i = first_face_outside(g.data(), o.boundaries); i >= 0)
+        throw ValidationError("robot", "the servos start at (" + std::to_string(x[0]) + ", " + std::to_string(x[1]) +
                                              ") rad, outside boundary " + std::to_string(i + 1) +
                                              ": move them to the middle of their range (0, 0)");
       learner.start(batch);

@@ -1,43 +1,33 @@
 #include "hybridlearn/integrators/analytic.hpp"
 
-#include <cmath>
+#include <algorithm>
 #include <string>
-#include <vector>
 
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/integrators/dopri.hpp"
 
 namespace hybridlearn {
 
-void AnalyticIntegrator::run(LearnerBatch& b, HitHandler& handler) {
+void AnalyticIntegrator::begin(const LearnerBatch& b) {
   const HybridSystem& sys = b.system();
   if (!sys.has_closed_form() || !sys.internal_rate_is_input())
     throw ValidationError("--integrator", "the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
                 "' has none (use --integrator cvode)");
-  const BatchShape& sh = b.shape();
-  const int S = b.stride(), B = b.lanes(), no = sh.n_ode();
-  AlignedVector<double> tau(static_cast<std::size_t>(S), 0.0), x1(static_cast<std::size_t>(no) * S, 0.0);
-  std::vector<int> hit_lanes;
-  hit_lanes.reserve(static_cast<std::size_t>(B));
-  for (;;) {
-    hit_lanes.clear();
-    for (int l = 0; l < B; ++l) {
-      tau[static_cast<std::size_t>(l)] = 0.0;
-      if (!b.active(l)) continue;
-      Crossing c;
-      if (!crossing_or_fail(b, l, c)) continue;
-      tau[static_cast<std::size_t>(l)] = c.tau;
-      b.hit[static_cast<std::size_t>(l)] = c.boundary;
-      hit_lanes.push_back(l);
-    }
-    if (hit_lanes.empty()) break;
-    sys.closed_form(B, S, b.x.data(), b.u.data(), b.sys_params.data(), tau.data(), x1.data());
-    for (int l : hit_lanes) {
-      for (int j = 0; j < no; ++j) b.x[b.at(j, l)] = x1[b.at(j, l)];
-      b.t[static_cast<std::size_t>(l)] += tau[static_cast<std::size_t>(l)];
-      ++b.steps[static_cast<std::size_t>(l)];
-    }
-    handler.on_hits(b, hit_lanes);
+  tau_.assign(static_cast<std::size_t>(b.stride()), 0.0);
+  x1_.assign(static_cast<std::size_t>(b.shape().n_ode()) * b.stride(), 0.0);
+}
+
+// Every lane of `lanes` jumps to its planned crossing; the others get tau = 0.
+void AnalyticIntegrator::step(LearnerBatch& b, const SegmentPlan& plan, std::span<const int> lanes, StepReport& r) {
+  const int no = b.shape().n_ode();
+  std::fill(tau_.begin(), tau_.end(), 0.0);
+  for (int l : lanes) tau_[static_cast<std::size_t>(l)] = plan.tau[static_cast<std::size_t>(l)];
+  b.system().closed_form(b.lanes(), b.stride(), b.x.data(), b.u.data(), b.sys_params.data(), tau_.data(), x1_.data());
+  for (int l : lanes) {
+    const auto L = static_cast<std::size_t>(l);
+    for (int j = 0; j < no; ++j) b.x[b.at(j, l)] = x1_[b.at(j, l)];
+    b.t[L] += tau_[L];
+    ++r.steps[L];
+    r.end[L] = StepEnd::reached_end;
   }
 }
 

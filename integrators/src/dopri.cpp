@@ -1,29 +1,11 @@
 #include "hybridlearn/integrators/dopri.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
-#include <limits>
-#include <sstream>
-#include <string>
 #include <vector>
 
-#include "hybridlearn/core/error.hpp"
-
 namespace hybridlearn {
-
-bool crossing_or_fail(LearnerBatch& b, int l, Crossing& c) {
-  c = first_crossing(b, l, &b.u[b.at(0, l)], static_cast<std::size_t>(b.stride()));
-  if (c.boundary < 0) {
-    b.fail_lane(l, "controller " + std::to_string(b.xi[static_cast<std::size_t>(l)] + 1) +
-                       " moves away from or along every boundary: no crossing ahead");
-    return false;
-  }
-  if (c.tau > b.params(l).max_segment_time) {
-    b.fail_lane(l, "no boundary crossing within max_segment_time");
-    return false;
-  }
-  return true;
-}
 
 namespace {
 
@@ -38,46 +20,22 @@ constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a
 constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784, a76 = 11.0 / 84;
 constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200, e6 = 22.0 / 525,
                  e7 = -1.0 / 40;
-
-// Per-chunk scratch: seven stages and two state buffers, (n_ode x stride) each.
-struct Work {
-  int n = 0, S = 0;
-  AlignedVector<double> k[7], ytmp, ynew, hh, err, h, t_end;
-  AlignedVector<std::int32_t> target;  // boundary the segment ends on
-  AlignedVector<std::int64_t> seg_steps;
-  // compact scratch for recomputing k1 of lanes that start a new segment
-  AlignedVector<double> cx, cu, cp, cdx;
-  void resize(int n_, int S_, int m, int np) {
-    n = n_;
-    S = S_;
-    const auto N = static_cast<std::size_t>(n) * S;
-    for (auto& v : k) v.assign(N, 0.0);
-    ytmp.assign(N, 0.0);
-    ynew.assign(N, 0.0);
-    hh.assign(static_cast<std::size_t>(S), 0.0);
-    err.assign(static_cast<std::size_t>(S), 0.0);
-    h.assign(static_cast<std::size_t>(S), 0.0);
-    t_end.assign(static_cast<std::size_t>(S), 0.0);
-    target.assign(static_cast<std::size_t>(S), -1);
-    seg_steps.assign(static_cast<std::size_t>(S), 0);
-    cx.assign(N, 0.0);
-    cu.assign(static_cast<std::size_t>(std::max(1, m)) * S, 0.0);
-    cp.assign(static_cast<std::size_t>(std::max(1, np)) * S, 0.0);
-    cdx.assign(N, 0.0);
-  }
-};
+// Continuous extension of order 4 (Hairer, Norsett & Wanner, dopri5's CONTD5).
+constexpr double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0,
+                 d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0,
+                 d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
 
 // ytmp = y + hh * sum_j a_j k_j over all rows and lanes.
-template <int J>
-void combine(int n, int S, const double* y, const double* hh, const double* const (&ks)[J], const double (&a)[J],
-             double* out) {
+template <std::size_t J>
+void combine(int n, int S, const double* y, const double* hh, const std::array<const double*, J>& ks,
+             const std::array<double, J>& a, double* out) {
   for (int r = 0; r < n; ++r) {
     const double* yr = y + static_cast<std::size_t>(r) * S;
     double* o = out + static_cast<std::size_t>(r) * S;
 #pragma omp simd
     for (int l = 0; l < S; ++l) {
       double acc = 0.0;
-      for (int j = 0; j < J; ++j) acc += a[j] * ks[j][static_cast<std::size_t>(r) * S + l];
+      for (std::size_t j = 0; j < J; ++j) acc += a[j] * ks[j][static_cast<std::size_t>(r) * S + l];
       o[l] = yr[l] + hh[l] * acc;
     }
   }
@@ -85,155 +43,174 @@ void combine(int n, int S, const double* y, const double* hh, const double* cons
 
 }  // namespace
 
-void BatchedDopriIntegrator::run(LearnerBatch& b, HitHandler& handler) {
-  const HybridSystem& sys = b.system();
-  if (!sys.internal_rate_is_input())
-    throw Error("the dopri integrator locates events exactly for systems with f_I = u; system '" +
-                std::string(sys.name()) + "' is not one (use --integrator cvode)");
-  const BatchShape& sh = b.shape();
-  const int n = sh.n_ode(), S = b.stride(), B = b.lanes(), m = sh.n_input, np = sh.n_params;
-  const DopriOptions& o = options_;
-  Work w;
-  w.resize(n, S, m, np);
-  const double* P = b.sys_params.data();
-  auto f = [&](const double* y, double* dy) { sys.flow(S, S, y, b.u.data(), np ? P : nullptr, dy); };
+// Per-run scratch: seven stages and two state buffers, (n_ode x stride) each.
+struct BatchedDopriIntegrator::Work {
+  int n = 0, S = 0, m = 0, np = 0;
+  bool dense = false;  // keep each step's start (y0, k1) for dense output: general flows only
+  const HybridSystem* sys = nullptr;
+  AlignedVector<double> k[7], ytmp, ynew, hh, err, h;
+  AlignedVector<std::int64_t> seg_steps;
+  AlignedVector<double> y0, k1;  // the last accepted step's start, for dense output
+  // compact scratch for recomputing k1 of lanes that start a new segment
+  AlignedVector<double> cx, cu, cp, cdx;
+  void resize(const LearnerBatch& b) {
+    const BatchShape& sh = b.shape();
+    sys = &b.system();
+    n = sh.n_ode();
+    S = b.stride();
+    m = sh.n_input;
+    np = sh.n_params;
+    dense = !sys->internal_rate_is_input();
+    const auto N = static_cast<std::size_t>(n) * S, L = static_cast<std::size_t>(S);
+    for (auto& v : k) v.assign(N, 0.0);
+    for (auto* v : {&ytmp, &ynew, &cx, &cdx}) v->assign(N, 0.0);
+    for (auto* v : {&hh, &err, &h}) v->assign(L, 0.0);
+    y0.assign(dense ? N : 0, 0.0);
+    k1.assign(dense ? N : 0, 0.0);
+    seg_steps.assign(L, 0);
+    cu.assign(static_cast<std::size_t>(std::max(1, m)) * S, 0.0);
+    cp.assign(static_cast<std::size_t>(std::max(1, np)) * S, 0.0);
+  }
+};
 
-  std::vector<int> starting, hits;
-  // Starts a segment for `lanes`: exact crossing time, first step, and k1 = f(y) (one compact
-  // flow call for just these lanes, so the batch pays nothing for lanes in mid-segment).
-  auto start_segments = [&](const std::vector<int>& lanes) {
-    std::vector<int> live;
-    for (int l : lanes) {
-      if (!b.active(l)) continue;
-      Crossing c;
-      if (!crossing_or_fail(b, l, c)) continue;
-      const auto L = static_cast<std::size_t>(l);
-      w.t_end[L] = b.t[L] + c.tau;
-      w.target[L] = c.boundary;
-      w.seg_steps[L] = 0;
-      if (!(w.h[L] > 0.0)) w.h[L] = o.h_init;
-      live.push_back(l);
-    }
-    if (live.empty()) return;
-    const int nc = static_cast<int>(live.size()), C = padded_lanes(nc);
-    gather_lanes(b.x.data(), n, S, live, C, w.cx.data());  // padded with a real lane
-    gather_lanes(b.u.data(), m, S, live, C, w.cu.data());
-    gather_lanes(b.sys_params.data(), np, S, live, C, w.cp.data());
-    sys.flow(C, C, w.cx.data(), w.cu.data(), np ? w.cp.data() : nullptr, w.cdx.data());
-    for (int c = 0; c < nc; ++c) {
-      const int l = live[static_cast<std::size_t>(c)];
-      for (int r = 0; r < n; ++r) w.k[0][b.at(r, l)] = w.cdx[static_cast<std::size_t>(r) * C + c];
-      ++b.rhs_evals[static_cast<std::size_t>(l)];
-    }
+BatchedDopriIntegrator::BatchedDopriIntegrator(DopriOptions options)
+    : options_(options), w_(std::make_unique<Work>()) {}
+BatchedDopriIntegrator::~BatchedDopriIntegrator() = default;
+
+void BatchedDopriIntegrator::begin(const LearnerBatch& b) { w_->resize(b); }
+
+// First step of each new segment, and k1 = f(y) (one compact flow call for just these lanes, so
+// the batch pays nothing for lanes in mid-segment).
+void BatchedDopriIntegrator::start_segments(LearnerBatch& b, const SegmentPlan&, std::span<const int> lanes,
+                                            StepReport& r) {
+  Work& w = *w_;
+  for (int l : lanes) {
+    const auto L = static_cast<std::size_t>(l);
+    w.seg_steps[L] = 0;
+    if (!(w.h[L] > 0.0)) w.h[L] = options_.h_init;
+  }
+  const int n = w.n, S = w.S, nc = static_cast<int>(lanes.size()), C = padded_lanes(nc);
+  gather_lanes(b.x.data(), n, S, lanes, C, w.cx.data());  // padded with a real lane
+  gather_lanes(b.u.data(), w.m, S, lanes, C, w.cu.data());
+  gather_lanes(b.sys_params.data(), w.np, S, lanes, C, w.cp.data());
+  w.sys->flow(C, C, w.cx.data(), w.cu.data(), w.np ? w.cp.data() : nullptr, w.cdx.data());
+  for (int c = 0; c < nc; ++c) {
+    const int l = lanes[static_cast<std::size_t>(c)];
+    for (int row = 0; row < n; ++row) w.k[0][b.at(row, l)] = w.cdx[static_cast<std::size_t>(row) * C + c];
+    ++r.rhs_evals[static_cast<std::size_t>(l)];
+  }
+}
+
+void BatchedDopriIntegrator::step(LearnerBatch& b, const SegmentPlan& plan, std::span<const int> lanes, StepReport& r) {
+  Work& w = *w_;
+  std::fill(w.hh.begin(), w.hh.end(), 0.0);  // lanes not stepping stay where they are
+  for (int l : lanes) {
+    const auto L = static_cast<std::size_t>(l);
+    w.hh[L] = std::min(w.h[L], plan.t_end[L] - b.t[L]);
+  }
+  stages(b);
+  error_norms(b);
+  for (int l : lanes) finish_step(b, plan, l, r);
+}
+
+// k2..k7 and the 5th-order solution ynew, each stage one flow call over the whole batch.
+void BatchedDopriIntegrator::stages(LearnerBatch& b) {
+  Work& w = *w_;
+  const int n = w.n, S = w.S;
+  const double *y = b.x.data(), *hh = w.hh.data();
+  std::array<const double*, 7> k;
+  for (std::size_t j = 0; j < 7; ++j) k[j] = w.k[j].data();
+  auto f = [&](const double* x, double* dx) { w.sys->flow(S, S, x, b.u.data(), w.np ? b.sys_params.data() : nullptr, dx); };
+  auto stage = [&](const auto& ks, const auto& a, int out) {
+    combine(n, S, y, hh, ks, a, w.ytmp.data());
+    f(w.ytmp.data(), w.k[static_cast<std::size_t>(out)].data());
   };
+  using P = const double*;
+  stage(std::array<P, 1>{k[0]}, std::array{a21}, 1);
+  stage(std::array<P, 2>{k[0], k[1]}, std::array{a31, a32}, 2);
+  stage(std::array<P, 3>{k[0], k[1], k[2]}, std::array{a41, a42, a43}, 3);
+  stage(std::array<P, 4>{k[0], k[1], k[2], k[3]}, std::array{a51, a52, a53, a54}, 4);
+  stage(std::array<P, 5>{k[0], k[1], k[2], k[3], k[4]}, std::array{a61, a62, a63, a64, a65}, 5);
+  combine(n, S, y, hh, std::array<P, 5>{k[0], k[2], k[3], k[4], k[5]}, std::array{a71, a73, a74, a75, a76},
+          w.ynew.data());
+  f(w.ynew.data(), w.k[6].data());
+}
 
-  for (int l = 0; l < B; ++l) starting.push_back(l);
-  start_segments(starting);
-
-  double* y = b.x.data();
-  const double* k[7];
-  for (int j = 0; j < 7; ++j) k[j] = w.k[j].data();
-  while (b.active_count() > 0) {
-    for (int l = 0; l < S; ++l) {
-      const auto L = static_cast<std::size_t>(l);
-      w.hh[L] = (l < B && b.active(l)) ? std::min(w.h[L], w.t_end[L] - b.t[L]) : 0.0;
-    }
-    const double* hh = w.hh.data();
-    {
-      const double* ks[1] = {k[0]};
-      const double a[1] = {a21};
-      combine<1>(n, S, y, hh, ks, a, w.ytmp.data());
-      f(w.ytmp.data(), w.k[1].data());
-    }
-    {
-      const double* ks[2] = {k[0], k[1]};
-      const double a[2] = {a31, a32};
-      combine<2>(n, S, y, hh, ks, a, w.ytmp.data());
-      f(w.ytmp.data(), w.k[2].data());
-    }
-    {
-      const double* ks[3] = {k[0], k[1], k[2]};
-      const double a[3] = {a41, a42, a43};
-      combine<3>(n, S, y, hh, ks, a, w.ytmp.data());
-      f(w.ytmp.data(), w.k[3].data());
-    }
-    {
-      const double* ks[4] = {k[0], k[1], k[2], k[3]};
-      const double a[4] = {a51, a52, a53, a54};
-      combine<4>(n, S, y, hh, ks, a, w.ytmp.data());
-      f(w.ytmp.data(), w.k[4].data());
-    }
-    {
-      const double* ks[5] = {k[0], k[1], k[2], k[3], k[4]};
-      const double a[5] = {a61, a62, a63, a64, a65};
-      combine<5>(n, S, y, hh, ks, a, w.ytmp.data());
-      f(w.ytmp.data(), w.k[5].data());
-    }
-    {
-      const double* ks[5] = {k[0], k[2], k[3], k[4], k[5]};
-      const double a[5] = {a71, a73, a74, a75, a76};
-      combine<5>(n, S, y, hh, ks, a, w.ynew.data());
-      f(w.ynew.data(), w.k[6].data());
-    }
-    // Per-lane scaled RMS error of the embedded 4th-order solution.
-    std::fill(w.err.begin(), w.err.end(), 0.0);
-    for (int r = 0; r < n; ++r) {
-      const std::size_t o_r = static_cast<std::size_t>(r) * S;
-      double* err = w.err.data();
+// Per-lane sum of squares of the scaled error of the embedded 4th-order solution.
+void BatchedDopriIntegrator::error_norms(const LearnerBatch& b) {
+  Work& w = *w_;
+  const int n = w.n, S = w.S;
+  const double *y = b.x.data(), *hh = w.hh.data();
+  const double *k0 = w.k[0].data(), *k2 = w.k[2].data(), *k3 = w.k[3].data(), *k4 = w.k[4].data(),
+               *k5 = w.k[5].data(), *k6 = w.k[6].data();
+  double* err = w.err.data();
+  std::fill(w.err.begin(), w.err.end(), 0.0);
+  for (int r = 0; r < n; ++r) {
+    const std::size_t o_r = static_cast<std::size_t>(r) * S;
 #pragma omp simd
-      for (int l = 0; l < S; ++l) {
-        const std::size_t i = o_r + static_cast<std::size_t>(l);
-        const double e = hh[l] * (e1 * k[0][i] + e3 * k[2][i] + e4 * k[3][i] + e5 * k[4][i] + e6 * k[5][i] +
-                                  e7 * k[6][i]);
-        const double sc = o.atol + o.rtol * std::max(std::abs(y[i]), std::abs(w.ynew[i]));
-        err[l] += (e / sc) * (e / sc);
-      }
+    for (int l = 0; l < S; ++l) {
+      const std::size_t i = o_r + static_cast<std::size_t>(l);
+      const double e = hh[l] * (e1 * k0[i] + e3 * k2[i] + e4 * k3[i] + e5 * k4[i] + e6 * k5[i] + e7 * k6[i]);
+      const double sc = options_.atol + options_.rtol * std::max(std::abs(y[i]), std::abs(w.ynew[i]));
+      err[l] += (e / sc) * (e / sc);
     }
-    hits.clear();
-    for (int l = 0; l < B; ++l) {
-      const auto L = static_cast<std::size_t>(l);
-      if (!b.active(l)) continue;
-      b.rhs_evals[L] += 6;
-      ++b.steps[L];
-      const double err = std::sqrt(w.err[L] / n);
-      const double hh_l = w.hh[L];
-      if (!std::isfinite(err)) {
-        std::ostringstream why;
-        why << "non-finite state in a dopri step at t=" << b.t[L];
-        b.fail_lane(l, why.str());
-        continue;
-      }
-      if (err <= 1.0) {
-        const bool last = hh_l == w.t_end[L] - b.t[L];
-        for (int r = 0; r < n; ++r) {
-          y[b.at(r, l)] = w.ynew[b.at(r, l)];
-          w.k[0][b.at(r, l)] = w.k[6][b.at(r, l)];  // FSAL
-        }
-        b.t[L] = last ? w.t_end[L] : b.t[L] + hh_l;
-        const double grow = err == 0.0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 * std::pow(err, -0.2)));
-        // Do not let a short final step shrink the next segment's first step.
-        w.h[L] = last ? std::max(w.h[L], hh_l * grow) : hh_l * grow;
-        if (last) {
-          b.hit[L] = w.target[L];
-          hits.push_back(l);
-        }
-      } else {
-        w.h[L] = hh_l * std::max(0.2, 0.9 * std::pow(err, -0.2));
-      }
-      if (++w.seg_steps[L] > o.max_steps_per_segment) {
-        b.fail_lane(l, "dopri: more than max_steps_per_segment steps in one segment");
-        continue;
-      }
-      if (w.h[L] < o.h_min * std::max(1.0, std::abs(b.t[L]))) {
-        std::ostringstream why;
-        why << "dopri: step size " << w.h[L] << " below h_min at t=" << b.t[L];
-        b.fail_lane(l, why.str());
-      }
+  }
+}
+
+// One lane's verdict on its step: failure, acceptance (and the next step size) or rejection.
+void BatchedDopriIntegrator::finish_step(LearnerBatch& b, const SegmentPlan& plan, int l, StepReport& r) {
+  Work& w = *w_;
+  const auto L = static_cast<std::size_t>(l);
+  r.rhs_evals[L] += 6;
+  ++r.steps[L];
+  const double err = std::sqrt(w.err[L] / w.n);
+  if (!std::isfinite(err)) {
+    r.fail(l, LaneFailure::non_finite_state);
+    return;
+  }
+  if (err <= 1.0) {
+    accept(b, plan, l, err, r);
+  } else {
+    w.h[L] = w.hh[L] * std::max(0.2, 0.9 * std::pow(err, -0.2));
+    r.end[L] = StepEnd::rejected;
+  }
+  if (++w.seg_steps[L] > options_.max_steps_per_segment)
+    r.fail(l, LaneFailure::too_many_steps);
+  else if (w.h[L] < options_.h_min * std::max(1.0, std::abs(b.t[L])))
+    r.fail(l, LaneFailure::step_below_h_min, w.h[L]);
+}
+
+void BatchedDopriIntegrator::accept(LearnerBatch& b, const SegmentPlan& plan, int l, double err, StepReport& r) {
+  Work& w = *w_;
+  const auto L = static_cast<std::size_t>(l);
+  const double hh = w.hh[L];
+  const bool last = hh == plan.t_end[L] - b.t[L];
+  for (int row = 0; row < w.n; ++row) {
+    const std::size_t i = b.at(row, l);
+    if (w.dense) {  // the step's start, for dense_state
+      w.y0[i] = b.x[i];
+      w.k1[i] = w.k[0][i];
     }
-    if (!hits.empty()) {
-      handler.on_hits(b, hits);
-      start_segments(hits);
-    }
+    b.x[i] = w.ynew[i];
+    w.k[0][i] = w.k[6][i];  // FSAL
+  }
+  b.t[L] = last ? plan.t_end[L] : b.t[L] + hh;
+  const double grow = err == 0.0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 * std::pow(err, -0.2)));
+  // Do not let a short final step shrink the next segment's first step.
+  w.h[L] = last ? std::max(w.h[L], hh * grow) : hh * grow;
+  r.end[L] = last ? StepEnd::reached_end : StepEnd::moved;
+}
+
+// The continuous extension over the lane's last accepted step (y0 -> x, length hh).
+void BatchedDopriIntegrator::dense_state(int l, double theta, double* x) const {
+  const Work& w = *w_;
+  const double h = w.hh[static_cast<std::size_t>(l)], s1 = 1.0 - theta;
+  for (int row = 0; row < w.n; ++row) {
+    const std::size_t i = static_cast<std::size_t>(row) * w.S + static_cast<std::size_t>(l);
+    const double y0 = w.y0[i], k1 = w.k1[i], k7 = w.k[6][i];
+    const double ydiff = w.ynew[i] - y0, bspl = h * k1 - ydiff, c4 = ydiff - h * k7 - bspl;
+    const double c5 = h * (d1 * k1 + d3 * w.k[2][i] + d4 * w.k[3][i] + d5 * w.k[4][i] + d6 * w.k[5][i] + d7 * k7);
+    x[row] = y0 + theta * (ydiff + s1 * (bspl + theta * (c4 + s1 * c5)));
   }
 }
 

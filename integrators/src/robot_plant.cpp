@@ -210,7 +210,9 @@ void RobotPlant::run(LearnerBatch& b, HitHandler& handler) {
     return;
   }
   const BatchShape& sh = b.shape();
-  const int eta = sh.eta, nI = sh.n_internal;
+  const int eta = sh.eta;
+  const LaneBoundaries faces = lane_faces(b, 0);
+  const auto S = static_cast<std::size_t>(b.stride());
   Sample prev = recent_.front();
   std::vector<double> gp(static_cast<std::size_t>(eta)), gn(static_cast<std::size_t>(eta));
   int timeouts_in_row = 0;
@@ -241,8 +243,7 @@ void RobotPlant::run(LearnerBatch& b, HitHandler& handler) {
     double lambda = 2.0;
     for (int i = 0; i < eta; ++i) {
       if (!(gn[static_cast<std::size_t>(i)] >= 0.0)) continue;
-      double du = 0.0;  // d_i . u: is the commanded motion outward?
-      for (int j = 0; j < nI; ++j) du += b.normals[b.at(i * nI + j, 0)] * b.u[b.at(j, 0)];
+      const double du = guard_rate(faces, i, &b.u[b.at(0, 0)], S);  // is the commanded motion outward?
       const double p = gp[static_cast<std::size_t>(i)], n = gn[static_cast<std::size_t>(i)];
       double l;
       if (p < 0.0) l = p / (p - n);  // crossed between the frames: (0, 1]

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/guards.hpp"  // lane_guards, first_crossing, Crossing
 
 namespace hybridlearn {
 
@@ -19,6 +20,7 @@ class HitHandler {
   virtual void on_hits(LearnerBatch& batch, std::span<const int> lanes) = 0;
 };
 
+// Totals over a run's lanes (the simulator's; per-lane steps and rhs_evals live in the batch).
 struct IntegratorStats {
   long segments = 0;
   long steps = 0;
@@ -33,17 +35,5 @@ class SegmentIntegrator {
   // (batch.fail_lane) and the others go on.
   virtual void run(LearnerBatch& batch, HitHandler& handler) = 0;
 };
-
-// Guard values g_i = d_i.(x_I - centre) - h_i of one lane (eta values into g).
-void lane_guards(const LearnerBatch& b, int lane, const double* x_lane_rows, std::size_t row_stride, double* g);
-
-// First boundary crossing of lane `lane` from its current x under the constant input u (rows
-// u[j * u_stride]), for f_I = u, where x_I moves linearly: time to it and the boundary (0-based),
-// or boundary -1 when none lies ahead.
-struct Crossing {
-  double tau;
-  int boundary;
-};
-Crossing first_crossing(const LearnerBatch& b, int lane, const double* u, std::size_t u_stride);
 
 }  // namespace hybridlearn

@@ -2,10 +2,13 @@
 // The batched explicit backend: Dormand-Prince 5(4) with FSAL, run over all lanes of a batch at
 // once (every stage is one vectorised flow call over the batch), with per-lane step size, error
 // control and acceptance (masking), so each lane keeps its own time and no lane waits for
-// another's event. Events: for systems with f_I = u (Brockett, the serpent) x_I is linear in t
-// under a constant controller, so each lane's first crossing time is computed exactly at the
-// segment's start and the lane's last step is shortened to land on it; no root finding needed.
-#include "hybridlearn/core/integrator.hpp"
+// another's event. It only steps: the Simulator (core/simulator.hpp) plans each segment and owns
+// the events. For f_I = u the crossing time is known at the segment's start and the lane's last
+// step is shortened to land on it; for other flows the simulator locates the crossing on this
+// stepper's dense output (the 4th-order continuous extension of Dormand-Prince).
+#include <memory>
+
+#include "hybridlearn/core/simulator.hpp"
 
 namespace hybridlearn {
 
@@ -17,19 +20,27 @@ struct DopriOptions {
   long max_steps_per_segment = 1000000;
 };
 
-class BatchedDopriIntegrator final : public SegmentIntegrator {
+class BatchedDopriIntegrator final : public SimulatedIntegrator {
  public:
-  explicit BatchedDopriIntegrator(DopriOptions options = {}) : options_(options) {}
+  explicit BatchedDopriIntegrator(DopriOptions options = {});
+  ~BatchedDopriIntegrator() override;
   std::string_view name() const override { return "dopri"; }
-  void run(LearnerBatch& batch, HitHandler& handler) override;
   const DopriOptions& options() const noexcept { return options_; }
 
- private:
-  DopriOptions options_;
-};
+  void begin(const LearnerBatch& b) override;
+  void start_segments(LearnerBatch& b, const SegmentPlan& plan, std::span<const int> lanes, StepReport& r) override;
+  void step(LearnerBatch& b, const SegmentPlan& plan, std::span<const int> lanes, StepReport& r) override;
+  void dense_state(int lane, double theta, double* x) const override;
 
-// first_crossing (core/integrator.hpp) under the lane's current u, or marks the lane failed (no crossing ahead, or beyond max_segment_time) and
-// returns false.
-bool crossing_or_fail(LearnerBatch& b, int lane, Crossing& out);
+ private:
+  struct Work;
+  void stages(LearnerBatch& b);
+  void error_norms(const LearnerBatch& b);
+  void finish_step(LearnerBatch& b, const SegmentPlan& plan, int lane, StepReport& r);
+  void accept(LearnerBatch& b, const SegmentPlan& plan, int lane, double err, StepReport& r);
+
+  DopriOptions options_;
+  std::unique_ptr<Work> w_;
+};
 
 }  // namespace hybridlearn
