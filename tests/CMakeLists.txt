@@ -12,6 +12,7 @@ add_executable(hybridlearn_tests
   integrators/cvode_session_test.cpp
   integrators/integrator_agreement_test.cpp
   integrators/dopri_test.cpp
+  integrators/simulator_test.cpp
   core/trainer_test.cpp
   core/serpent_test.cpp
   core/tuning_test.cpp
