@@ -181,8 +181,13 @@ void Simulator::account(LearnerBatch& b, int l) {
   report_.steps[L] = report_.rhs_evals[L] = 0;
 }
 
-// The one place a lane failure is worded: which lane, under which controller, and why.
 void Simulator::fail(LearnerBatch& b, int l, LaneFailure why, double value, const std::string& detail) {
+  b.fail_lane(l, failure_message(b, l, why, name_, plan_.t0[static_cast<std::size_t>(l)], value, detail));
+}
+
+// The one place a lane failure is worded: which lane, under which controller, and why.
+std::string failure_message(const LearnerBatch& b, int l, LaneFailure why, std::string_view integrator, double t0,
+                            double value, const std::string& detail) {
   const auto L = static_cast<std::size_t>(l);
   std::ostringstream m;
   m << "lane " << l << ", controller " << b.xi[L] + 1 << ": ";
@@ -191,22 +196,23 @@ void Simulator::fail(LearnerBatch& b, int l, LaneFailure why, double value, cons
       m << "moves away from or along every boundary: no crossing ahead";
       break;
     case LaneFailure::beyond_max_segment_time:
-      m << "no boundary crossing within max_segment_time=" << b.params(l).max_segment_time << " from t=" << plan_.t0[L];
+      m << "no boundary crossing within max_segment_time=" << b.params(l).max_segment_time << " from t=" << t0;
+      if (!detail.empty()) m << " (" << detail << ")";
       break;
     case LaneFailure::non_finite_state:
-      m << "non-finite state in a " << name_ << " step at t=" << b.t[L];
+      m << "non-finite state in a " << integrator << " step at t=" << b.t[L];
       break;
     case LaneFailure::step_below_h_min:
-      m << name_ << " step size " << value << " below h_min at t=" << b.t[L];
+      m << integrator << " step size " << value << " below h_min at t=" << b.t[L];
       break;
     case LaneFailure::too_many_steps:
-      m << name_ << ": more than max_steps_per_segment steps in one segment";
+      m << integrator << ": more than max_steps_per_segment steps in one segment";
       break;
     case LaneFailure::solver_error:
-      m << name_ << ": " << detail;
+      m << integrator << ": " << detail;
       break;
   }
-  b.fail_lane(l, m.str());
+  return m.str();
 }
 
 }  // namespace hybridlearn

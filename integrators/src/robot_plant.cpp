@@ -7,6 +7,7 @@
 #include <limits>
 #include <sstream>
 
+#include "hybridlearn/core/simulator.hpp"  // failure_message
 #include "hybridlearn/robot/robot_system.hpp"
 
 namespace hybridlearn::robot {
@@ -258,8 +259,8 @@ void RobotPlant::run(LearnerBatch& b, HitHandler& handler) {
       write(b, now);
       prev = now;
       if (now.t - b.seg_t0[0] > b.params(0).max_segment_time)
-        b.fail_lane(0, "no boundary crossing within " + fmt(b.params(0).max_segment_time) +
-                           " s of robot time (a servo stalled or blocked?)");
+        b.fail_lane(0, failure_message(b, 0, LaneFailure::beyond_max_segment_time, name(), b.seg_t0[0],
+                                       0.0, "seconds of robot time: a servo stalled or blocked?"));
       continue;
     }
     Sample h;

@@ -26,6 +26,11 @@ enum class LaneFailure : std::uint8_t {
   solver_error,             // the solver's own report (detail: e.g. CVODE's flag)
 };
 
+// The one wording of each failure kind: "lane L, controller C: why". t0 is the segment's start,
+// value and detail as in StepReport (detail, if any, is appended to a max_segment_time failure).
+std::string failure_message(const LearnerBatch& b, int lane, LaneFailure why, std::string_view integrator, double t0,
+                            double value = 0.0, const std::string& detail = {});
+
 // Each lane's current segment, planned by the simulator when the segment starts; (1 x stride) each.
 struct SegmentPlan {
   AlignedVector<double> t0;       // the segment's start
