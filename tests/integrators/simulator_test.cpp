@@ -306,5 +306,128 @@ TEST(Guards, IllinoisFindsABracketedRootFromTheOutsideSide) {
   EXPECT_LT(evals, 20);  // superlinear, not bisection's ~47
 }
 
+// Faces of the square |x_j| <= 1 in the general form: +x1, +x2, -x1, -x2.
+struct UnitSquare {
+  std::vector<double> normals{1, 0, 0, 1, -1, 0, 0, -1}, centre{0, 0}, offsets{1, 1, 1, 1};
+  LaneBoundaries faces{2, 4, normals.data(), centre.data(), offsets.data(), 1};
+};
+
+StepCrossing cross_line(const UnitSquare& sq, Eigen::Vector2d from, Eigen::Vector2d to) {
+  std::vector<double> g0(4), g1(4), x(2);
+  guard_values(sq.faces, from.data(), 1, g0.data());
+  guard_values(sq.faces, to.data(), 1, g1.data());
+  const auto line = [&](double theta, double* out) {
+    for (int j = 0; j < 2; ++j) out[j] = from(j) + theta * (to(j) - from(j));
+  };
+  return crossing_in_step(sq.faces, g0.data(), g1.data(), line, x.data(), 1e-14);
+}
+
+TEST(Guards, TheEarliestOfTwoCrossingsInAStepWins) {
+  const UnitSquare sq;
+  // From the origin to (2, 3): out through x2 = 1 at theta 1/3 before x1 = 1 at theta 1/2.
+  const StepCrossing c = cross_line(sq, {0, 0}, {2, 3});
+  EXPECT_EQ(c.boundary, 1);
+  EXPECT_NEAR(c.theta, 1.0 / 3, 1e-13);
+}
+
+TEST(Guards, OnlyInsideToOutsideCrossingsCount) {
+  const UnitSquare sq;
+  // From outside -x1 (x1 = -3) in through it and out through +x1 at x1 = 1 (theta 2/3).
+  const StepCrossing through = cross_line(sq, {-3, 0}, {3, 0});
+  EXPECT_EQ(through.boundary, 0);
+  EXPECT_NEAR(through.theta, 2.0 / 3, 1e-13);
+  // Coming back in from outside is no crossing.
+  EXPECT_EQ(cross_line(sq, {-3, 0}, {0, 0}).boundary, -1);
+  EXPECT_EQ(cross_line(sq, {0.2, 0}, {0.9, 0.5}).boundary, -1);  // inside all along
+}
+
+TEST(Guards, AxisShortcutAndGeneralFormAgree) {
+  UnitSquare sq;
+  LaneBoundaries axis = sq.faces;
+  const int index[4] = {0, 1, 0, 1};
+  const double sign[4] = {1, 1, -1, -1};
+  axis.axis_index = index;
+  axis.axis_sign = sign;
+  const double x[2] = {0.3, -1.7};
+  double g_general[4], g_axis[4];
+  guard_values(sq.faces, x, 1, g_general);
+  guard_values(axis, x, 1, g_axis);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(g_general[i], g_axis[i]) << "face " << i;
+  EXPECT_EQ(first_face_outside(g_axis, 4), 3);  // x2 = -1.7 is outside -x2 only
+  const double v[2] = {2.0, -1.0};
+  EXPECT_EQ(guard_rate(axis, 3, v, 1), 1.0);  // moving further out of -x2
+}
+
+// A stepper that only steps (fixed-step Euler over the whole batch, linear dense output): the
+// simulator plans, detects, locates, counts and hands over. Counts its own calls.
+struct EulerStepper final : BatchStepper {
+  double h = 1e-3;
+  int calls = 0;
+  int n = 0, S = 0;
+  std::vector<double> x0, x1, dx;
+  std::string_view name() const override { return "euler"; }
+  void begin(const LearnerBatch& b) override {
+    n = b.shape().n_ode();
+    S = b.stride();
+    for (auto* v : {&x0, &x1, &dx}) v->assign(static_cast<std::size_t>(n * S), 0.0);
+  }
+  void start_segments(LearnerBatch&, const SegmentPlan&, std::span<const int>, StepReport&) override {}
+  void step(LearnerBatch& b, const SegmentPlan& plan, std::span<const int> lanes, StepReport& r) override {
+    ++calls;
+    b.system().flow(S, S, b.x.data(), b.u.data(), nullptr, dx.data());
+    for (int l : lanes) {
+      const auto L = static_cast<std::size_t>(l);
+      const double hh = std::min(h, plan.t_end[L] - b.t[L]);
+      for (int row = 0; row < n; ++row) {
+        const std::size_t i = b.at(row, l);
+        x0[i] = b.x[i];
+        b.x[i] = x1[i] = x0[i] + hh * dx[i];
+      }
+      b.t[L] += hh;
+      ++r.steps[L];
+      ++r.rhs_evals[L];
+      r.end[L] = b.t[L] == plan.t_end[L] ? StepEnd::reached_end : StepEnd::moved;
+    }
+  }
+  void dense_state(int l, double theta, double* x) const override {
+    for (int row = 0; row < n; ++row) {
+      const std::size_t i = static_cast<std::size_t>(row * S + l);
+      x[row] = x0[i] + theta * (x1[i] - x0[i]);
+    }
+  }
+};
+
+struct CountingHandler final : HitHandler {
+  Replay replay;
+  std::vector<std::size_t> batch_sizes;
+  void on_hits(LearnerBatch& b, std::span<const int> lanes) override {
+    batch_sizes.push_back(lanes.size());
+    replay.on_hits(b, lanes);
+  }
+};
+
+TEST(Simulator, AStepperThatOnlyStepsGetsCrossingsCountsAndOneCallPerBatchStep) {
+  const LearningProblem p = square(std::make_shared<const RelaxingSystem>());
+  LearnerBatch b({p, p}, {LearnerParams{}, LearnerParams{}}, {1, 2});
+  CountingHandler handler;
+  handler.replay.controls = {{{2, 0}}, {{2, 0}}};  // the same segment on both lanes
+  handler.replay.begin(b);
+  EulerStepper euler;
+  Simulator sim;
+  sim.run(b, euler, handler);
+  // Both lanes cross in the same step: one hand-over with both, after one step call per step.
+  ASSERT_EQ(handler.batch_sizes, std::vector<std::size_t>{2});
+  EXPECT_EQ(euler.calls, b.steps[0]);
+  EXPECT_EQ(b.steps[0], b.steps[1]);
+  EXPECT_EQ(b.rhs_evals[0], b.steps[0]);
+  EXPECT_EQ(sim.stats().steps, 2 * b.steps[0]);
+  EXPECT_EQ(sim.stats().segments, 2);
+  EXPECT_EQ(sim.lane_segments(), (std::vector<long>{1, 1}));
+  // x1 = 2 - 2 e^-t reaches 0.5 at t = ln(4/3); Euler at h = 1e-3 is first order.
+  EXPECT_NEAR(b.t[0], std::log(4.0 / 3.0), 2e-3);
+  EXPECT_NEAR(b.x[b.at(0, 0)], 0.5, 1e-12);  // located on the face, not at a step end
+  EXPECT_EQ(b.hit[0], handler.replay.hits[0][0].boundary);
+}
+
 }  // namespace
 }  // namespace hybridlearn
