@@ -4,6 +4,8 @@
 // crossing, writes the crossing into the lane's slots (x, t, hit), and hands the lanes that
 // crossed to a HitHandler (the learner, or a replay), which picks each lane's next controller.
 // Lanes never wait for each other's events. One virtual call per batch, not per lane per step.
+// The simulated integrators (analytic, dopri, cvode) implement run() with the one segment loop of
+// core/simulator.hpp and only step under it; the robot plant runs its own real-time loop.
 #include <span>
 #include <string_view>
 
