@@ -72,6 +72,7 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/polytope.cpp
   core/src/problem.cpp
   core/src/schema.cpp
+  core/src/simulator.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
   core/src/tuning.cpp)
