@@ -17,6 +17,9 @@
 #include <hybridlearn/core/rng.hpp>
 #include <hybridlearn/core/trainer.hpp>
 #include <hybridlearn/integrators/analytic.hpp>
+#include <hybridlearn/sweep/config.hpp>
+#include <hybridlearn/sweep/runner.hpp>
+#include <hybridlearn/systems/registry.hpp>
 
 namespace hl = hybridlearn;
 
@@ -79,6 +82,34 @@ hl::LearningProblem make_problem(std::uint64_t seed, std::shared_ptr<const Diago
   return p;
 }
 
+// The same system as a registry entry (systems/registry.hpp): once registered, a sweep or a
+// one-point sweep names it by `[system] name = "diagonal-spin"`, with the schema's learner keys.
+hl::SystemBuild build_diagonal_spin(const hl::SystemKeys&, hl::SystemCache& cache) {
+  auto sys = hl::cached_system<DiagonalSpin>(cache, "diagonal-spin", [] { return std::make_shared<const DiagonalSpin>(); });
+  hl::SystemBuild b;
+  b.system = sys;
+  b.make_problem = [sys](std::uint64_t seed) { return make_problem(seed, sys); };
+  b.shape_key = b.summary = "diagonal-spin";
+  b.default_integrator = "analytic";
+  return b;
+}
+
+// Runs learners 0..n-1 of a one-point sweep of the registered system and checks that each row's
+// greedy rate is the one train_parallel gave the learner with the same seed.
+bool sweep_matches(const std::vector<hl::LaneResult>& direct, int n) {
+  hl::register_system({"diagonal-spin", "a point in a cube spun about its diagonal", {}, build_diagonal_spin});
+  hl::Settings s{{"system.name", {std::string("diagonal-spin"), 0}}, {"learner.sigma_th2", {0.1 * 0.1, 0}}};
+  const hl::SweepConfig c = hl::single_point_sweep(s, 7, n, hl::SeedScheme::per_trial, 8);
+  std::vector<int> learners(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) learners[static_cast<std::size_t>(i)] = i;
+  int same = 0;
+  hl::run_learners(c, learners, hl::RunOptions{}, [&](int i, const std::string&, const hl::LaneResult& r) {
+    same += r.greedy_rate == direct[static_cast<std::size_t>(i)].greedy_rate ? 1 : 0;
+  });
+  std::printf("diagonal-spin as a registered system: %d of %d sweep rows equal train_parallel's\n", same, n);
+  return same == n;
+}
+
 int main() {
   auto system = std::make_shared<const DiagonalSpin>();  // constant: shared by every learner
   hl::LearnerParams params = hl::apply_mode({}, "value");
@@ -114,5 +145,6 @@ int main() {
   }
   std::printf("diagonal-spin: %d of %zu learners converged to a positive spin below the bound; mean rate %.4f\n",
               good, results.size(), mean);
-  return good == static_cast<int>(results.size()) ? 0 : 1;
+  const bool registered_ok = sweep_matches(results, 4);
+  return good == static_cast<int>(results.size()) && registered_ok ? 0 : 1;
 }
