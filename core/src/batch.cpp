@@ -2,11 +2,43 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "hybridlearn/core/error.hpp"
 
 namespace hybridlearn {
+
+namespace {
+
+// Population variance of the W values of a ring (the order of the ring does not matter).
+double ring_variance(const AlignedVector<double>& buf, const LearnerBatch& b, int row0, int W, int lane) {
+  double mean = 0.0;
+  for (int w = 0; w < W; ++w) mean += buf[b.at(row0 + w, lane)];
+  mean /= W;
+  double v = 0.0;
+  for (int w = 0; w < W; ++w) {
+    const double d = buf[b.at(row0 + w, lane)] - mean;
+    v += d * d;
+  }
+  return v / W;
+}
+
+// FNV-1a over the bytes of a lane's problem as loaded: a save file names the problem it belongs to.
+std::uint64_t fingerprint(const LearningProblem& p) {
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  auto add = [&h](const double* v, Eigen::Index n) {
+    const auto* c = reinterpret_cast<const unsigned char*>(v);
+    for (std::size_t i = 0; i < static_cast<std::size_t>(n) * sizeof(double); ++i) h = (h ^ c[i]) * 0x100000001b3ull;
+  };
+  const BoundarySet& bs = p.boundaries;
+  for (const Eigen::MatrixXd* m : {&bs.normals, &p.controllers.inputs}) add(m->data(), m->size());
+  for (const Eigen::VectorXd* v : {&bs.centre, &bs.offsets, &bs.offset_min, &bs.offset_max, &p.initial_state, &p.params})
+    add(v->data(), v->size());
+  return h;
+}
+
+}  // namespace
 
 void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst) {
   const int n = static_cast<int>(lanes.size());
@@ -69,85 +101,32 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
       throw ValidationError(who + ": sigma_n2", "every learner of a batch needs the same window length");
   }
 
-  const auto S = static_cast<std::size_t>(stride_);
-  const auto n_ode = static_cast<std::size_t>(shape_.n_ode()), nI = static_cast<std::size_t>(shape_.n_internal),
-             m = static_cast<std::size_t>(shape_.n_input), eta = static_cast<std::size_t>(shape_.eta),
-             k = static_cast<std::size_t>(shape_.k), W = static_cast<std::size_t>(shape_.window),
-             P = static_cast<std::size_t>(shape_.period);
-  (void)P;
-  x.assign(n_ode * S, 0.0);
-  t.assign(S, 0.0);
-  u.assign(m * S, 0.0);
-  sys_params.assign(std::max<std::size_t>(1, static_cast<std::size_t>(shape_.n_params)) * S, 0.0);
-  hit.assign(S, -1);
-  seg_t0.assign(S, 0.0);
-  seg_r0.assign(S, 0.0);
-  controllers.assign(k * m * S, 0.0);
-  normals.assign(eta * nI * S, 0.0);
-  centre.assign(nI * S, 0.0);
-  offsets.assign(eta * S, 0.0);
-  offset_min.assign(eta * S, 0.0);
-  offset_max.assign(eta * S, 0.0);
-  pending_step.assign(eta * S, 0.0);
-  valid.assign((eta + 1) * k * S, 0);
-  const auto words = static_cast<std::size_t>(shape_.words());
-  valid_bits.assign((eta + 1) * words * S, 0);
-  inward_bits.assign(eta * words * S, 0);
-  vmax.assign((eta + 1) * S, 0.0);
-  varg.assign((eta + 1) * S, 0);
-  undertried.assign((eta + 1) * S, 0);
-  pair_var.assign((eta + 1) * k * S, 0.0);
-  corner_eps.assign(S, 0.0);
-  q.assign((eta + 1) * k * S, 0.0);
-  q_hist.assign((eta + 1) * k * W * S, 0.0);
-  q_count.assign((eta + 1) * k * S, 0);
-  v_hist.assign((eta + 1) * W * S, 0.0);
-  v_count.assign((eta + 1) * S, 0);
-  beta.assign(S, 0);
-  xi.assign(S, 0);
-  rng.assign(4 * S, 0);
-  phase.assign(S, LanePhase::done);  // padding lanes are never active
-  explored.assign(S, 0);
-  hits.assign(S, 0);
-  explore_hits.assign(S, 0);
-  streak.assign(S, 0);
-  converged_at.assign(S, -1);
-  cycle_ring.assign(static_cast<std::size_t>(shape_.cycle_window) * S, -1);
-  eval_hits.assign(S, 0);
-  eval_t0.assign(S, 0.0);
-  eval_r0.assign(S, 0.0);
-  steps.assign(S, 0);
-  rhs_evals.assign(S, 0);
-  corner_fallbacks.assign(S, 0);
-  tune_period.assign(S, 0);
-  tune_state.assign(S, 0);
-  tune_param.assign(S, -1);
-  tune_cursor.assign(S, 0);
-  tune_pend.assign(S, -1);
-  tune_count.assign(S, 0);
-  tune_wait.assign(S, 0);
-  tune_t0.assign(S, 0.0);
-  tune_r0.assign(S, 0.0);
-  tune_base.assign(S, 0.0);
-  tune_saved.assign(static_cast<std::size_t>(tune_rows()) * S, 0.0);
-  tune_pend_val.assign(static_cast<std::size_t>(tune_rows()) * S, 0.0);
-  tune_delta.assign((2 * eta + k) * S, 0.0);
-  tune_trials.assign(S, 0);
-  tune_accepted.assign(S, 0);
-  tune_dirty.assign(S, 0);
-  tune_start.assign(S, -1);
-  tune_snap.assign(2 * nI * S, 0.0);
-  tune_e1.assign(S, 0.0);
-  tune_member.assign((eta + k) * S, 0);
+  allocate_buffers();
   results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
   for (int l = 0; l < lanes_; ++l)
     load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
               seeds[static_cast<std::size_t>(l)]);
-  // Axis-aligned boundaries shared by every lane?
+  find_axis_aligned_faces(problems);
+}
+
+void LearnerBatch::allocate_buffers() {
+  const BatchShape& s = shape_;
+  const auto S = static_cast<std::size_t>(stride_);
+#define HYBRIDLEARN_ALLOCATE(name, type, rows, init, role, doc) name.assign(static_cast<std::size_t>(rows) * S, init);
+  HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_ALLOCATE)
+  TuneBuffers& tb = tune;
+#define HYBRIDLEARN_ALLOCATE_TUNE(name, type, rows, init, role, doc) tb.name.assign(static_cast<std::size_t>(rows) * S, init);
+  HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_ALLOCATE_TUNE)
+#undef HYBRIDLEARN_ALLOCATE
+#undef HYBRIDLEARN_ALLOCATE_TUNE
+}
+
+// Axis-aligned boundaries shared by every lane? Then guards cost O(eta) (axis_index).
+void LearnerBatch::find_axis_aligned_faces(const std::vector<LearningProblem>& problems) {
   const Eigen::MatrixXd& N0 = problems.front().boundaries.normals;
   bool axis = true;
   for (const auto& p : problems) axis = axis && p.boundaries.normals == N0;
-  for (const auto& p : params) axis = axis && !p.learn_orientation;  // normals will change per lane
+  for (const auto& p : params_) axis = axis && !p.learn_orientation;  // normals will change per lane
   std::vector<int> idx(static_cast<std::size_t>(shape_.eta), -1);
   std::vector<double> sgn(static_cast<std::size_t>(shape_.eta), 0.0);
   for (int i = 0; i < shape_.eta && axis; ++i) {
@@ -180,33 +159,19 @@ void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& v
     offset_max[at(i, l)] = p.boundaries.offset_max[i];
   }
   for (int j = 0; j < nI; ++j) centre[at(j, l)] = p.boundaries.centre[j];
+  problem_id[static_cast<std::size_t>(l)] = fingerprint(p);
+  // E(beta) as validated; for f_I = u rebuild_caches recomputes it from the buffers just written.
   const int words = shape_.words();
-  for (int s = 0; s <= eta; ++s) {
-    int count = 0, first = -1;
-    for (int a = 0; a < k; ++a) {
-      const bool v = vs.valid(s, a);
-      valid[at(s * k + a, l)] = v ? 1 : 0;
-      if (v) {
-        valid_bits[at(s * words + a / 64, l)] |= std::uint64_t{1} << (a % 64);
-        ++count;
-        if (first < 0) first = a;
-      }
-      pair_var[at(s * k + a, l)] = params_[static_cast<std::size_t>(l)].sigma_inf2;
-    }
-    undertried[at(s, l)] = count;
-    varg[at(s, l)] = first;  // every Q is 0: the lowest valid index is the argmax
-  }
-  if (p.system->internal_rate_is_input())
-    for (int i = 0; i < eta; ++i)
-      for (int a = 0; a < k; ++a)
-        if (p.boundaries.normals.row(i).dot(p.controllers.inputs.row(a)) < 0.0)
-          inward_bits[at(i * words + a / 64, l)] |= std::uint64_t{1} << (a % 64);
+  for (int s = 0; s <= eta; ++s)
+    for (int a = 0; a < k; ++a)
+      if (vs.valid(s, a)) valid_bits[at(s * words + a / 64, l)] |= std::uint64_t{1} << (a % 64);
   const double width = (p.system->upper() - p.system->lower()).maxCoeff();
   corner_eps[static_cast<std::size_t>(l)] = params_[static_cast<std::size_t>(l)].corner_eps * width;
   const RngState r = rng_seed(seed, RngStream::learner);
   for (int w = 0; w < 4; ++w) rng[at(w, l)] = r.s[w];
   phase[static_cast<std::size_t>(l)] = LanePhase::learning;
   results[static_cast<std::size_t>(l)].seed = seed;
+  rebuild_caches(l);
 }
 
 int LearnerBatch::active_count() const noexcept {
@@ -215,21 +180,117 @@ int LearnerBatch::active_count() const noexcept {
   return c;
 }
 
+void LearnerBatch::fill_result(int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  LaneResult& r = results[L];
+  r.converged = converged_at[L] >= 0;
+  r.iterations = converged_at[L];
+  r.learning_hits = hits[L];
+  r.explore_hits = explore_hits[L];
+  r.sim_time = t[L];
+  r.integrator_steps = steps[L];
+  r.rhs_evals = rhs_evals[L];
+  r.corner_fallbacks = corner_fallbacks[L];
+  r.tune_trials = tune.trials[L];
+  r.tune_accepted = tune.accepted[L];
+  r.tune_rate = tune.base[L];
+  r.tune_start = tune.start[L];
+}
+
 void LearnerBatch::fail_lane(int lane, std::string reason) {
+  fill_result(lane);
   auto& r = results[static_cast<std::size_t>(lane)];
   r.failed = true;
   r.failure = std::move(reason);
-  r.learning_hits = hits[static_cast<std::size_t>(lane)];
-  r.explore_hits = explore_hits[static_cast<std::size_t>(lane)];
-  r.sim_time = t[static_cast<std::size_t>(lane)];
-  r.integrator_steps = steps[static_cast<std::size_t>(lane)];
-  r.rhs_evals = rhs_evals[static_cast<std::size_t>(lane)];
-  r.corner_fallbacks = corner_fallbacks[static_cast<std::size_t>(lane)];
-  r.tune_trials = tune_trials[static_cast<std::size_t>(lane)];
-  r.tune_accepted = tune_accepted[static_cast<std::size_t>(lane)];
-  r.converged = converged_at[static_cast<std::size_t>(lane)] >= 0;
-  r.iterations = converged_at[static_cast<std::size_t>(lane)];
   phase[static_cast<std::size_t>(lane)] = LanePhase::failed;
+}
+
+// ---- Q and its caches ----
+
+void LearnerBatch::rescan_value(int lane, int s) {
+  const int k = shape_.k;
+  double best = -std::numeric_limits<double>::infinity();
+  int arg = -1;
+  for (int a = 0; a < k; ++a)
+    if (is_valid(lane, s, a) && q[at(s * k + a, lane)] > best) {
+      best = q[at(s * k + a, lane)];
+      arg = a;
+    }
+  vmax[at(s, lane)] = best;
+  varg[at(s, lane)] = arg;
+}
+
+void LearnerBatch::set_q(int lane, int s, int a, double value) {
+  q[at(s * shape_.k + a, lane)] = value;
+  if (!is_valid(lane, s, a)) return;  // outside E(s): V(s) does not see it
+  double& vm = vmax[at(s, lane)];
+  std::int32_t& va = varg[at(s, lane)];
+  if (value > vm || (value == vm && a < va)) {
+    vm = value;
+    va = a;
+  } else if (a == va) {
+    rescan_value(lane, s);  // the argmax fell: another pair may now be the best
+  }
+}
+
+void LearnerBatch::learn_q(int lane, int s, int a, double value) {
+  const int W = shape_.window, pair = s * shape_.k + a;
+  const std::int32_t cnt = q_count[at(pair, lane)]++;
+  set_q(lane, s, a, value);
+  q_hist[at(pair * W + cnt % W, lane)] = value;
+  if (cnt + 1 == W && is_valid(lane, s, a)) --undertried[at(s, lane)];
+  pair_var[at(pair, lane)] = pair_variance(lane, s, a);
+  const std::int32_t vc = v_count[at(s, lane)]++;
+  v_hist[at(s * W + vc % W, lane)] = vmax[at(s, lane)];
+}
+
+double LearnerBatch::pair_variance(int lane, int s, int a) const {
+  const int W = shape_.window, pair = s * shape_.k + a;
+  if (q_count[at(pair, lane)] < W) return params(lane).sigma_inf2;
+  return ring_variance(q_hist, *this, pair * W, W, lane);
+}
+
+double LearnerBatch::value_variance(int lane, int s) const {
+  const int W = shape_.window;
+  if (undertried[at(s, lane)] > 0 || v_count[at(s, lane)] < W) return params(lane).sigma_inf2;
+  return ring_variance(v_hist, *this, s * W, W, lane);
+}
+
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride) {
+  const BatchShape& sh = b.shape();
+  const int nI = sh.n_internal, m = sh.n_input;
+  for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
+  bool any = false;
+  for (int a = 0; a < sh.k; ++a) {
+    double dot = 0.0;
+    for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
+    if (dot < 0.0) {
+      bits[static_cast<std::size_t>(a / 64) * bits_stride] |= std::uint64_t{1} << (a % 64);
+      any = true;
+    }
+  }
+  return any;
+}
+
+bool LearnerBatch::rebuild_caches(int lane) {
+  const int k = shape_.k, W = shape_.window, words = shape_.words();
+  const auto S = static_cast<std::size_t>(stride_);
+  bool all = true;
+  if (system_->internal_rate_is_input())
+    for (int i = 0; i < shape_.eta; ++i) {
+      all = inward_controllers(*this, lane, i, &inward_bits[at(i * words, lane)], S) && all;
+      for (int w = 0; w < words; ++w) valid_bits[at((i + 1) * words + w, lane)] = inward_bits[at(i * words + w, lane)];
+    }
+  for (int s = 0; s <= shape_.eta; ++s) {
+    int under = 0;
+    for (int a = 0; a < k; ++a) {
+      pair_var[at(s * k + a, lane)] = pair_variance(lane, s, a);
+      if (is_valid(lane, s, a) && q_count[at(s * k + a, lane)] < W) ++under;
+    }
+    undertried[at(s, lane)] = under;
+    rescan_value(lane, s);
+  }
+  return all;
 }
 
 }  // namespace hybridlearn

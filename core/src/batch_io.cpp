@@ -11,7 +11,6 @@
 #include <vector>
 
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/learner.hpp"
 
 namespace hybridlearn {
 
@@ -22,56 +21,29 @@ constexpr std::uint32_t kOrder = 0x01020304u;
 
 struct Section {
   const char* name;
-  void* data;
+  void* data;  // written only on load
   std::size_t elem;
   std::size_t count;
-  bool constant;  // a problem buffer: compared on load, not restored
+  BufferRole role;
 };
 
-template <class T>
-Section sec(const char* name, AlignedVector<T>& v, bool constant = false) {
-  return {name, v.data(), sizeof(T), v.size(), constant};
+// The saved buffers, in file order: every buffer of the batch's lists but the caches.
+std::vector<Section> sections(const LearnerBatch& b) {
+  std::vector<Section> out;
+  b.for_each_buffer([&out](const char* name, const auto& v, BufferRole role) {
+    if (role != BufferRole::cache)
+      out.push_back({name, const_cast<void*>(static_cast<const void*>(v.data())), sizeof(v[0]), v.size(), role});
+  });
+  return out;
 }
 
-// The buffers of a batch, in file order. Caches (valid_bits, inward_bits, vmax, varg,
-// undertried, pair_var, corner_eps) are derived: not saved.
-std::vector<Section> sections(LearnerBatch& b) {
-  return {sec("x", b.x),
-          sec("t", b.t),
-          sec("u", b.u),
-          sec("sys_params", b.sys_params),
-          sec("hit", b.hit),
-          sec("seg_t0", b.seg_t0),
-          sec("seg_r0", b.seg_r0),
-          sec("controllers", b.controllers, true),
-          sec("normals", b.normals, true),
-          sec("centre", b.centre, true),
-          sec("offsets", b.offsets),
-          sec("offset_min", b.offset_min, true),
-          sec("offset_max", b.offset_max, true),
-          sec("pending_step", b.pending_step),
-          sec("valid", b.valid, true),
-          sec("q", b.q),
-          sec("q_hist", b.q_hist),
-          sec("q_count", b.q_count),
-          sec("v_hist", b.v_hist),
-          sec("v_count", b.v_count),
-          sec("beta", b.beta),
-          sec("xi", b.xi),
-          sec("rng", b.rng),
-          sec("phase", b.phase),
-          sec("explored", b.explored),
-          sec("hits", b.hits),
-          sec("explore_hits", b.explore_hits),
-          sec("streak", b.streak),
-          sec("converged_at", b.converged_at),
-          sec("cycle_ring", b.cycle_ring),
-          sec("eval_hits", b.eval_hits),
-          sec("eval_t0", b.eval_t0),
-          sec("eval_r0", b.eval_r0),
-          sec("steps", b.steps),
-          sec("rhs_evals", b.rhs_evals),
-          sec("corner_fallbacks", b.corner_fallbacks)};
+// A result slot's saved fields, for the writer and the reader alike (LaneResult's order).
+template <class IO>
+void result_fields(IO& io, LaneResult& r) {
+  io.field(r.seed), io.field(r.converged), io.field(r.iterations), io.field(r.learning_hits);
+  io.field(r.explore_hits), io.field(r.greedy_rate), io.field(r.sim_time), io.field(r.integrator_steps);
+  io.field(r.rhs_evals), io.field(r.corner_fallbacks), io.field(r.tune_trials), io.field(r.tune_accepted);
+  io.field(r.tune_rate), io.field(r.tune_start), io.field(r.failed), io.field(r.failure);
 }
 
 std::vector<std::int32_t> shape_words(const LearnerBatch& b) {
@@ -90,6 +62,11 @@ class Writer {
     pod<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
     raw(s.data(), s.size());
   }
+  void field(const std::string& s) { str(s); }
+  void field(long v) { pod<std::int64_t>(v); }
+  void field(bool v) { pod<std::uint8_t>(v ? 1 : 0); }
+  template <class T>
+  void field(T v) { pod(v); }
 
  private:
   std::ostream& o_;
@@ -116,6 +93,11 @@ class Reader {
     raw(s.data(), n, what);
     return s;
   }
+  void field(std::string& s) { s = str("a failure message", 1 << 16); }
+  void field(long& v) { v = static_cast<long>(pod<std::int64_t>("a result")); }
+  void field(bool& v) { v = pod<std::uint8_t>("a result") != 0; }
+  template <class T>
+  void field(T& v) { v = pod<T>("a result"); }
 
  private:
   std::istream& i_;
@@ -124,8 +106,7 @@ class Reader {
 
 }  // namespace
 
-void save_batch_state(const LearnerBatch& cb, std::ostream& out) {
-  LearnerBatch& b = const_cast<LearnerBatch&>(cb);  // sections() only reads here
+void save_batch_state(const LearnerBatch& b, std::ostream& out) {
   Writer w(out);
   w.raw(kMagic, sizeof kMagic);
   w.pod<std::uint32_t>(kBatchStateVersion);
@@ -141,20 +122,7 @@ void save_batch_state(const LearnerBatch& cb, std::ostream& out) {
     w.pod<std::uint64_t>(s.count);
     w.raw(s.data, s.elem * s.count);
   }
-  for (const LaneResult& r : b.results) {
-    w.pod(r.seed);
-    w.pod<std::uint8_t>(r.converged);
-    w.pod<std::int64_t>(r.iterations);
-    w.pod<std::int64_t>(r.learning_hits);
-    w.pod<std::int64_t>(r.explore_hits);
-    w.pod(r.greedy_rate);
-    w.pod(r.sim_time);
-    w.pod<std::int64_t>(r.integrator_steps);
-    w.pod<std::int64_t>(r.rhs_evals);
-    w.pod<std::int64_t>(r.corner_fallbacks);
-    w.pod<std::uint8_t>(r.failed);
-    w.str(r.failure);
-  }
+  for (LaneResult r : b.results) result_fields(w, r);
 }
 
 void save_batch_state(const LearnerBatch& b, const std::string& path, const std::string& who) {
@@ -170,15 +138,16 @@ void save_batch_state(const LearnerBatch& b, const std::string& path, const std:
     throw ValidationError(who, "cannot rename '" + tmp + "' to '" + path + "': " + std::strerror(errno));
 }
 
-void load_batch_state(LearnerBatch& b, std::istream& in, const std::string& who) {
-  Reader r(in, who);
+namespace {
+
+void read_header(Reader& r, const LearnerBatch& b, const std::string& who) {
   char magic[sizeof kMagic];
   r.raw(magic, sizeof magic, "the header");
   if (std::memcmp(magic, kMagic, sizeof kMagic) != 0) throw ValidationError(who, "is not a hybridlearn learner state");
   const auto version = r.pod<std::uint32_t>("the version");
   if (version != kBatchStateVersion)
     throw ValidationError(who, "has version " + std::to_string(version) + ", this build reads version " +
-                                   std::to_string(kBatchStateVersion));
+                                   std::to_string(kBatchStateVersion) + " only");
   if (r.pod<std::uint32_t>("the byte order") != kOrder) throw ValidationError(who, "was written on a machine of another byte order");
   const auto want = shape_words(b);
   const auto n_shape = r.pod<std::uint32_t>("the shape");
@@ -191,42 +160,42 @@ void load_batch_state(LearnerBatch& b, std::istream& in, const std::string& who)
       throw ValidationError(who, std::string("was saved for ") + names[i] + " = " + std::to_string(v) + ", this run has " +
                                      std::to_string(want[i]));
   }
-  auto secs = sections(b);
+}
+
+// Reads every section; a param buffer must equal this batch's (the same problem). Returns the
+// state and stat buffers' bytes, in section order, to be copied in once the whole file is good.
+std::vector<std::vector<unsigned char>> read_sections(Reader& r, const std::vector<Section>& secs, const std::string& who) {
   const auto n_sec = r.pod<std::uint32_t>("the section count");
   if (n_sec != secs.size()) throw ValidationError(who, "is corrupt (section count)");
-  std::vector<unsigned char> scratch;
-  for (Section& s : secs) {
+  std::vector<std::vector<unsigned char>> bytes;
+  for (const Section& s : secs) {
     const std::string name = r.str("a section name", 64);
     if (name != s.name) throw ValidationError(who, "is corrupt (section '" + name + "' where '" + s.name + "' belongs)");
     const auto elem = r.pod<std::uint32_t>(s.name);
     const auto count = r.pod<std::uint64_t>(s.name);
     if (elem != s.elem || count != s.count) throw ValidationError(who, std::string("is corrupt (size of ") + s.name + ")");
-    const std::size_t n = s.elem * s.count;
-    if (s.constant) {
-      scratch.resize(n);
-      r.raw(scratch.data(), n, s.name);
-      if (std::memcmp(scratch.data(), s.data, n) != 0)
-        throw ValidationError(who, std::string("was saved for a different problem (its ") + s.name +
-                                       " differ: use the same --seed and set-up options)");
-    } else {
-      r.raw(s.data, n, s.name);
-    }
+    std::vector<unsigned char>& v = bytes.emplace_back(s.elem * s.count);
+    r.raw(v.data(), v.size(), s.name);
+    if (s.role == BufferRole::param && std::memcmp(v.data(), s.data, v.size()) != 0)
+      throw ValidationError(who, std::string("was saved for a different problem (its ") + s.name +
+                                     " differ: use the same --seed and set-up options)");
   }
-  for (LaneResult& res : b.results) {
-    res.seed = r.pod<std::uint64_t>("a result");
-    res.converged = r.pod<std::uint8_t>("a result") != 0;
-    res.iterations = r.pod<std::int64_t>("a result");
-    res.learning_hits = r.pod<std::int64_t>("a result");
-    res.explore_hits = r.pod<std::int64_t>("a result");
-    res.greedy_rate = r.pod<double>("a result");
-    res.sim_time = r.pod<double>("a result");
-    res.integrator_steps = r.pod<std::int64_t>("a result");
-    res.rhs_evals = r.pod<std::int64_t>("a result");
-    res.corner_fallbacks = r.pod<std::int64_t>("a result");
-    res.failed = r.pod<std::uint8_t>("a result") != 0;
-    res.failure = r.str("a failure message", 1 << 16);
-  }
-  for (int l = 0; l < b.lanes(); ++l) Learner::rebuild_caches(b, l);
+  return bytes;
+}
+
+}  // namespace
+
+// Nothing of the batch changes unless the whole file is good.
+void load_batch_state(LearnerBatch& b, std::istream& in, const std::string& who) {
+  Reader r(in, who);
+  read_header(r, b, who);
+  const auto secs = sections(b);
+  const auto bytes = read_sections(r, secs, who);
+  std::vector<LaneResult> results(b.results.size());
+  for (LaneResult& res : results) result_fields(r, res);
+  for (std::size_t i = 0; i < secs.size(); ++i) std::memcpy(secs[i].data, bytes[i].data(), bytes[i].size());
+  b.results = std::move(results);
+  for (int l = 0; l < b.lanes(); ++l) b.rebuild_caches(l);
 }
 
 void load_batch_state(LearnerBatch& b, const std::string& path, const std::string& who) {

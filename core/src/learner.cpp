@@ -12,19 +12,6 @@ namespace hybridlearn {
 
 namespace {
 
-// Population variance of the W values of a ring (the order of the ring does not matter).
-double ring_variance(const AlignedVector<double>& buf, const LearnerBatch& b, std::size_t row0, int W, int lane) {
-  double mean = 0.0;
-  for (int w = 0; w < W; ++w) mean += buf[b.at(static_cast<int>(row0) + w, lane)];
-  mean /= W;
-  double v = 0.0;
-  for (int w = 0; w < W; ++w) {
-    const double d = buf[b.at(static_cast<int>(row0) + w, lane)] - mean;
-    v += d * d;
-  }
-  return v / W;
-}
-
 // Calls f(a) for every controller a whose bit is set in the `words` words at bits[w * stride].
 template <class F>
 void for_each_bit(const std::uint64_t* bits, std::size_t stride, int words, F&& f) {
@@ -37,22 +24,6 @@ void for_each_bit(const std::uint64_t* bits, std::size_t stride, int words, F&& 
   }
 }
 
-// Recomputes V(s) and its argmax (lowest index on ties) from Q.
-void rescan_value(LearnerBatch& b, int lane, int s) {
-  const int k = b.shape().k, words = b.shape().words();
-  double best = -std::numeric_limits<double>::infinity();
-  int arg = -1;
-  for_each_bit(&b.valid_bits[b.at(s * words, lane)], static_cast<std::size_t>(b.stride()), words, [&](int a) {
-    const double v = b.q[b.at(s * k + a, lane)];
-    if (v > best) {
-      best = v;
-      arg = a;
-    }
-  });
-  b.vmax[b.at(s, lane)] = best;
-  b.varg[b.at(s, lane)] = arg;
-}
-
 std::string fmt(double v) {
   std::ostringstream o;
   o.precision(17);
@@ -61,19 +32,6 @@ std::string fmt(double v) {
 }
 
 }  // namespace
-
-double Learner::pair_variance(const LearnerBatch& b, int lane, int s, int a) {
-  const int k = b.shape().k, W = b.shape().window;
-  const int pair = s * k + a;
-  if (b.q_count[b.at(pair, lane)] < W) return b.params(lane).sigma_inf2;
-  return ring_variance(b.q_hist, b, static_cast<std::size_t>(pair) * W, W, lane);
-}
-
-double Learner::value_variance(const LearnerBatch& b, int lane, int s) {
-  const int W = b.shape().window;
-  if (b.undertried[b.at(s, lane)] > 0 || b.v_count[b.at(s, lane)] < W) return b.params(lane).sigma_inf2;
-  return ring_variance(b.v_hist, b, static_cast<std::size_t>(s) * W, W, lane);
-}
 
 // The controllers that may follow a hit of boundary state s: E(s), narrowed at a corner to those
 // that point inward at every face the state is within corner_eps of (our rule against Zeno
@@ -210,7 +168,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
                  [&](int a) { mx = std::max(mx, b.pair_var[b.at(s * k + a, lane)]); });
     d.sigma2 = mx;
   } else {
-    d.sigma2 = value_variance(b, lane, s);
+    d.sigma2 = b.value_variance(lane, s);
   }
   const bool exploit = !learning || d.sigma2 < P.sigma_th2;
   const std::uint64_t* allowed = allowed_bits_.data();
@@ -266,21 +224,6 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   return d;
 }
 
-void Learner::rebuild_caches(LearnerBatch& b, int lane) {
-  const BatchShape& sh = b.shape();
-  const int k = sh.k, W = sh.window, words = sh.words();
-  for (int s = 0; s <= sh.eta; ++s) {
-    int under = 0;
-    for (int a = 0; a < k; ++a) {
-      b.pair_var[b.at(s * k + a, lane)] = pair_variance(b, lane, s, a);
-      const bool v = (b.valid_bits[b.at(s * words + a / 64, lane)] >> (a % 64)) & 1u;
-      if (v && b.q_count[b.at(s * k + a, lane)] < W) ++under;
-    }
-    b.undertried[b.at(s, lane)] = under;
-    rescan_value(b, lane, s);
-  }
-}
-
 void Learner::begin_segment(LearnerBatch& b, int lane, int s, const Decision& d) {
   const int m = b.shape().n_input;
   const auto L = static_cast<std::size_t>(lane);
@@ -315,218 +258,234 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
   for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates_.data() + c, static_cast<std::size_t>(nh));
 }
 
-void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {
-  const BatchShape& sh = b.shape();
-  const LearnerParams& P = b.params(lane);
+bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p) {
+  const int R = b.shape().cycle_window;
+  for (long t = last; t > last - count; --t)
+    if (t - p < 0 || b.cycle_ring[b.at(static_cast<int>(t % R), lane)] != b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)])
+      return false;
+  return true;
+}
+
+int cycle_period(const LearnerBatch& b, int lane, long last, int window) {
+  // A period must repeat at least twice inside the window to count.
+  const int pmax = std::min(b.shape().period, window / 2);
+  for (int p = 1; p <= pmax; ++p)
+    if (cycle_repeats(b, lane, last, window - p, p)) return p;
+  return 0;
+}
+
+// A segment the learner cannot use fails the lane (its reason names what and when).
+bool Learner::segment_ok(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
-  const int k = sh.k, nI = sh.n_internal, W = sh.window, no = sh.n_ode(), rrow = b.system().reward_row();
   const double t = b.t[L];
-  const double r = b.x[b.at(rrow, lane)];
-  for (int j = 0; j < no; ++j)
+  for (int j = 0; j < b.shape().n_ode(); ++j)
     if (!std::isfinite(b.x[b.at(j, lane)])) {
       b.fail_lane(lane, "non-finite state component " + std::to_string(j + 1) + " at t=" + fmt(t));
-      return;
+      return false;
     }
   const int i = b.hit[L];
-  if (i < 0 || i >= sh.eta) {
+  if (i < 0 || i >= b.shape().eta) {
     b.fail_lane(lane, "integrator reported no boundary crossing at t=" + fmt(t));
-    return;
+    return false;
   }
-  const double T = t - b.seg_t0[L];
-  if (!(T > 0.0)) {
+  if (!(t - b.seg_t0[L] > 0.0)) {
     b.fail_lane(lane, "zero-duration segment ending at boundary " + std::to_string(i + 1) + " at t=" + fmt(t));
-    return;
+    return false;
   }
-  const int s_next = i + 1;
-  xrow_.resize(static_cast<std::size_t>(sh.n_internal + sh.n_external));
-  auto emit = [&](long hit_no, double reward, const Decision& d, bool evaluating) {
-    if (!trace_ || !trace_->wants(lane)) return;
-    for (int j = 0; j < sh.n_internal + sh.n_external; ++j) xrow_[static_cast<std::size_t>(j)] = b.x[b.at(j, lane)];
-    TraceRow row;
-    row.lane = lane;
-    row.hit = hit_no;
-    row.t = t;
-    row.x = xrow_.data();
-    row.n_internal = sh.n_internal;
-    row.n_external = sh.n_external;
-    row.reward = reward;
-    row.beta = s_next;
-    row.xi = d.xi + 1;
-    row.sigma2 = d.sigma2;
-    row.explore = d.explore;
-    row.evaluating = evaluating;
-    trace_->row(row);
-  };
-  double seg_reward = r - b.seg_r0[L];
-  if (P.reward == RewardKind::segment_mean) seg_reward /= T;
+  return true;
+}
+
+Learner::Hit Learner::read_hit(const LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const LearnerParams& P = b.params(lane);
+  Hit h{lane, b.hit[L] + 1, b.t[L], b.x[b.at(b.system().reward_row(), lane)], 0.0};
+  const double T = h.t - b.seg_t0[L];
+  h.reward = h.r - b.seg_r0[L];
+  if (P.reward == RewardKind::segment_mean) h.reward /= T;
   else if (P.reward == RewardKind::segment_excess && b.seg_t0[L] > 0.0)
-    seg_reward -= (b.seg_r0[L] / b.seg_t0[L]) * T;
+    h.reward -= (b.seg_r0[L] / b.seg_t0[L]) * T;
+  return h;
+}
 
-  if (b.phase[L] == LanePhase::evaluating) {
-    const long e = ++b.eval_hits[L];
-    if (e == P.eval_burn_in_hits) {
-      b.eval_t0[L] = t;
-      b.eval_r0[L] = r;
-    }
-    if (e >= P.eval_burn_in_hits + P.eval_hits) {
-      LaneResult& res = b.results[L];
-      res.greedy_rate = (r - b.eval_r0[L]) / (t - b.eval_t0[L]);
-      res.converged = b.converged_at[L] >= 0;
-      res.iterations = b.converged_at[L];
-      res.learning_hits = b.hits[L];
-      res.explore_hits = b.explore_hits[L];
-      res.sim_time = t;
-      res.integrator_steps = b.steps[L];
-      res.rhs_evals = b.rhs_evals[L];
-      res.corner_fallbacks = b.corner_fallbacks[L];
-      res.tune_trials = b.tune_trials[L];
-      res.tune_accepted = b.tune_accepted[L];
-      res.tune_rate = b.tune_base[L];
-      res.tune_start = b.tune_start[L];
-      b.phase[L] = LanePhase::done;
-      emit(b.hits[L] + e, seg_reward, Decision{b.xi[L], false, 0.0}, true);
-      return;
-    }
-    const Decision d = decide(b, lane, s_next, false);
-    emit(b.hits[L] + e, seg_reward, d, true);
-    begin_segment(b, lane, s_next, d);
+void Learner::trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating) {
+  if (!trace_ || !trace_->wants(h.lane)) return;
+  const BatchShape& sh = b.shape();
+  xrow_.resize(static_cast<std::size_t>(sh.n_internal + sh.n_external));
+  for (int j = 0; j < sh.n_internal + sh.n_external; ++j) xrow_[static_cast<std::size_t>(j)] = b.x[b.at(j, h.lane)];
+  TraceRow row;
+  row.lane = h.lane;
+  row.hit = hit_no;
+  row.t = h.t;
+  row.x = xrow_.data();
+  row.n_internal = sh.n_internal;
+  row.n_external = sh.n_external;
+  row.reward = h.reward;
+  row.beta = h.s_next;
+  row.xi = d.xi + 1;
+  row.sigma2 = d.sigma2;
+  row.explore = d.explore;
+  row.evaluating = evaluating;
+  trace_->row(row);
+}
+
+void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {
+  if (!segment_ok(b, lane)) return;
+  const Hit h = read_hit(b, lane);
+  switch (b.phase[static_cast<std::size_t>(lane)]) {
+    case LanePhase::evaluating: return evaluating_hit(b, h);
+    case LanePhase::tuning: return tuning_phase_hit(b, h);
+    default: return learning_hit(b, h, rate, rs);
+  }
+}
+
+void Learner::start_evaluation(LearnerBatch& b, const Hit& h) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  b.phase[L] = LanePhase::evaluating;
+  b.eval_hits[L] = 0;
+  b.eval_t0[L] = h.t;
+  b.eval_r0[L] = h.r;
+}
+
+// Q and the boundaries frozen: the greedy policy's long-run rate over the measured hits.
+void Learner::evaluating_hit(LearnerBatch& b, const Hit& h) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const LearnerParams& P = b.params(h.lane);
+  const long e = ++b.eval_hits[L];
+  if (e == P.eval_burn_in_hits) {
+    b.eval_t0[L] = h.t;
+    b.eval_r0[L] = h.r;
+  }
+  if (e >= P.eval_burn_in_hits + P.eval_hits) {
+    b.fill_result(h.lane);
+    b.results[L].greedy_rate = (h.r - b.eval_r0[L]) / (h.t - b.eval_t0[L]);
+    b.phase[L] = LanePhase::done;
+    trace_hit(b, h, b.hits[L] + e, Decision{b.xi[L], false, 0.0}, true);
     return;
   }
+  const Decision d = decide(b, h.lane, h.s_next, false);
+  trace_hit(b, h, b.hits[L] + e, d, true);
+  begin_segment(b, h.lane, h.s_next, d);
+}
 
-  if (b.phase[L] == LanePhase::tuning) {
-    // Q is frozen; the cycle's parameters are tuned (core/src/tuning.cpp) before the next decision.
-    const long n = ++b.hits[L];
-    tuning_hit(b, lane);
-    const bool budget_spent = n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits || n >= P.max_hits;
-    const bool evaluate = budget_spent && tuning_finish(b, lane);
-    const Decision d = decide(b, lane, s_next, false);
-    b.cycle_ring[b.at(static_cast<int>(n % sh.cycle_window), lane)] = s_next * k + d.xi;
-    if (evaluate) {
-      b.phase[L] = LanePhase::evaluating;
-      b.eval_hits[L] = 0;
-      b.eval_t0[L] = t;
-      b.eval_r0[L] = r;
-    }
-    emit(n, seg_reward, d, false);
-    begin_segment(b, lane, s_next, d);
-    return;
-  }
+// Q is frozen; the cycle's parameters are tuned (core/src/tuning.cpp) before the next decision.
+void Learner::tuning_phase_hit(LearnerBatch& b, const Hit& h) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const LearnerParams& P = b.params(h.lane);
+  const long n = ++b.hits[L];
+  tuning_hit(b, h.lane);
+  const bool budget_spent = n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits || n >= P.max_hits;
+  const bool evaluate = budget_spent && tuning_finish(b, h.lane);
+  const Decision d = decide(b, h.lane, h.s_next, false);
+  b.cycle_ring[b.at(static_cast<int>(n % b.shape().cycle_window), h.lane)] = h.s_next * b.shape().k + d.xi;
+  if (evaluate) start_evaluation(b, h);
+  trace_hit(b, h, n, d, false);
+  begin_segment(b, h.lane, h.s_next, d);
+}
 
-  // ---- learning: update (10) for the pair that produced this segment ----
-  const int s = b.beta[L], a = b.xi[L];
-  const int pair = s * k + a;
-  double& qsa = b.q[b.at(pair, lane)];
-  const std::int32_t cnt = b.q_count[b.at(pair, lane)]++;
+// Update (10) for the pair that produced this segment.
+void Learner::update_q(LearnerBatch& b, const Hit& h) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const LearnerParams& P = b.params(h.lane);
+  const int s = b.beta[L], a = b.xi[L], pair = s * b.shape().k + a;
+  const double qsa = b.q[b.at(pair, h.lane)];
+  const std::int32_t cnt = b.q_count[b.at(pair, h.lane)];
   const double alpha = P.alpha_decay > 0.0 ? P.alpha / (1.0 + cnt / P.alpha_decay) : P.alpha;
-  qsa += alpha * (seg_reward + P.gamma * b.vmax[b.at(s_next, lane)] - qsa);
-  b.q_hist[b.at(pair * W + cnt % W, lane)] = qsa;
-  if (cnt + 1 == W) --b.undertried[b.at(s, lane)];  // a is always valid at s: it was chosen there
-  b.pair_var[b.at(pair, lane)] = pair_variance(b, lane, s, a);
-  {  // V(s) and its argmax, incrementally
-    double& vm = b.vmax[b.at(s, lane)];
-    std::int32_t& va = b.varg[b.at(s, lane)];
-    if (qsa > vm || (qsa == vm && a < va)) {
-      vm = qsa;
-      va = a;
-    } else if (a == va) {
-      rescan_value(b, lane, s);
-    }
-  }
-  const std::int32_t vc = b.v_count[b.at(s, lane)]++;
-  b.v_hist[b.at(s * W + vc % W, lane)] = b.vmax[b.at(s, lane)];
+  b.learn_q(h.lane, s, a, qsa + alpha * (h.reward + P.gamma * b.vmax[b.at(h.s_next, h.lane)] - qsa));
+}
 
-  // ---- boundary ascent (Section III-B) on the boundary just hit ----
-  if (P.step != BoundaryStep::frozen) {
-    // A boundary never moves past the state: an inward step waits (pending) until the state has
-    // left that face, and is then applied at most up to the state's own position. Otherwise the
-    // state would sit outside D-bar, and at the next corner no controller could leave every face
-    // it is outside of. Pending moves of the other faces are applied first.
-    for (int j = 0; j < sh.eta; ++j) {
-      double& pend = b.pending_step[b.at(j, lane)];
-      if (j == i || pend == 0.0) continue;
-      double pos = 0.0;  // d_j.(x - centre): where the state is along d_j
-      for (int q = 0; q < nI; ++q)
-        pos += b.normals[b.at(j * nI + q, lane)] * (b.x[b.at(q, lane)] - b.centre[b.at(q, lane)]);
-      double& h = b.offsets[b.at(j, lane)];
-      h = std::max({h + pend, pos, b.offset_min[b.at(j, lane)]});
-      pend = 0.0;
-    }
-    RngState rs_;
-    for (int w = 0; w < 4; ++w) rs_.s[w] = b.rng[b.at(w, lane)];
-    const double sign = rng_uniform(rs_) < 0.5 ? -1.0 : 1.0;
-    for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = rs_.s[w];
-    const double dp = sign * P.delta_p;
-    double gdot = 0.0;  // d g_i / dt at the crossing: how fast the state meets the boundary
-    for (int j = 0; j < nI; ++j) gdot += b.normals[b.at(i * nI + j, lane)] * rate[static_cast<std::size_t>(j) * rs];
-    if (gdot > 1e-12) {
-      // Had boundary i stood dp further out, the segment would have flown dp / gdot longer and
-      // gathered R * dp / gdot more reward: dR. (First order in dp; exact for Brockett.)
-      const double dR = rate[static_cast<std::size_t>(rrow) * rs] * dp / gdot;
-      double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
-      // The local step trusts the finite difference only within the probe: |step| <= |dp|.
-      if (P.step == BoundaryStep::local) step = std::clamp(step, -P.delta_p, P.delta_p);
-      double& h = b.offsets[b.at(i, lane)];
-      if (step >= 0.0) {
-        h = std::min(h + step, b.offset_max[b.at(i, lane)]);
-      } else {
-        double& pend = b.pending_step[b.at(i, lane)];
-        pend = std::max(pend + step, b.offset_min[b.at(i, lane)] - h);
-      }
-    }
+// A boundary never moves past the state: an inward step waits (pending) until the state has left
+// that face, and is then applied at most up to the state's own position. Otherwise the state
+// would sit outside D-bar, and at the next corner no controller could leave every face it is
+// outside of. Applies the pending moves of every face but the one just hit.
+void Learner::apply_pending_steps(LearnerBatch& b, int lane, int hit_face) {
+  const int nI = b.shape().n_internal;
+  for (int j = 0; j < b.shape().eta; ++j) {
+    double& pend = b.pending_step[b.at(j, lane)];
+    if (j == hit_face || pend == 0.0) continue;
+    double pos = 0.0;  // d_j.(x - centre): where the state is along d_j
+    for (int q = 0; q < nI; ++q)
+      pos += b.normals[b.at(j * nI + q, lane)] * (b.x[b.at(q, lane)] - b.centre[b.at(q, lane)]);
+    double& h = b.offsets[b.at(j, lane)];
+    h = std::max({h + pend, pos, b.offset_min[b.at(j, lane)]});
+    pend = 0.0;
   }
+}
+
+// Boundary ascent (Section III-B) on the boundary just hit, from the rates at the crossing.
+void Learner::boundary_ascent(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {
+  const LearnerParams& P = b.params(lane);
+  const int i = b.hit[static_cast<std::size_t>(lane)], nI = b.shape().n_internal;
+  apply_pending_steps(b, lane, i);
+  RngState rng;
+  for (int w = 0; w < 4; ++w) rng.s[w] = b.rng[b.at(w, lane)];
+  const double sign = rng_uniform(rng) < 0.5 ? -1.0 : 1.0;
+  for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = rng.s[w];
+  const double dp = sign * P.delta_p;
+  double gdot = 0.0;  // d g_i / dt at the crossing: how fast the state meets the boundary
+  for (int j = 0; j < nI; ++j) gdot += b.normals[b.at(i * nI + j, lane)] * rate[static_cast<std::size_t>(j) * rs];
+  if (!(gdot > 1e-12)) return;
+  // Had boundary i stood dp further out, the segment would have flown dp / gdot longer and
+  // gathered R * dp / gdot more reward: dR. (First order in dp; exact for Brockett.)
+  const double dR = rate[static_cast<std::size_t>(b.system().reward_row()) * rs] * dp / gdot;
+  double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
+  // The local step trusts the finite difference only within the probe: |step| <= |dp|.
+  if (P.step == BoundaryStep::local) step = std::clamp(step, -P.delta_p, P.delta_p);
+  double& h = b.offsets[b.at(i, lane)];
+  if (step >= 0.0) {
+    h = std::min(h + step, b.offset_max[b.at(i, lane)]);
+  } else {
+    double& pend = b.pending_step[b.at(i, lane)];
+    pend = std::max(pend + step, b.offset_min[b.at(i, lane)] - h);
+  }
+}
+
+void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rs) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const LearnerParams& P = b.params(h.lane);
+  update_q(b, h);
+  if (P.step != BoundaryStep::frozen) boundary_ascent(b, h.lane, rate, rs);
   const long n = ++b.hits[L];
   if (b.explored[L]) ++b.explore_hits[L];
-
-  // ---- next controller, convergence ----
-  Decision d = decide(b, lane, s_next, true);
+  Decision d = decide(b, h.lane, h.s_next, true);
   b.streak[L] = d.explore ? 0 : b.streak[L] + 1;
-  // Limit cycle: checked only once the exploit streak is a full window long (O(window * p) then,
-  // nothing per hit before): the last window codes repeat with some period p <= max period.
-  const int R = sh.cycle_window;
-  b.cycle_ring[b.at(static_cast<int>(n % R), lane)] = s_next * k + d.xi;
-  bool periodic = false;
-  int period = 0;
-  if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window) {
-    // A period must repeat at least twice inside the window to count.
-    const int pmax = std::min(sh.period, P.converge_window / 2);
-    for (int p = 1; p <= pmax && !periodic; ++p) {
-      periodic = true;
-      period = p;
-      for (long t = n; t > n - (P.converge_window - p) && periodic; --t)
-        periodic = b.cycle_ring[b.at(static_cast<int>(t % R), lane)] == b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)];
-    }
-  }
-  if (b.converged_at[L] < 0 && b.streak[L] >= P.converge_window && periodic) b.converged_at[L] = n - b.streak[L];
-  if (tuning_enabled(P) && b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.tune_after_hits &&
-      n - b.converged_at[L] < P.converge_window + P.post_convergence_hits && n < P.max_hits &&
-      b.streak[L] >= P.converge_window) {
-    // Tune the cycle the learner exploits now (its period, as at convergence) for the rest of the budget.
-    const int pmax = std::min(sh.period, P.converge_window / 2);
-    for (int p = 1; p <= pmax && period == 0; ++p) {
-      bool ok = true;
-      for (long t = n; t > n - (P.converge_window - p) && ok; --t)
-        ok = b.cycle_ring[b.at(static_cast<int>(t % R), lane)] == b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)];
-      if (ok) period = p;
-    }
-    if (period > 0) {
-      begin_tuning(b, lane, period);
-      emit(n, seg_reward, d, false);
-      begin_segment(b, lane, s_next, d);
-      return;
-    }
+  b.cycle_ring[b.at(static_cast<int>(n % b.shape().cycle_window), h.lane)] = h.s_next * b.shape().k + d.xi;
+  if (start_tuning_if_due(b, h, n)) {
+    trace_hit(b, h, n, d, false);
+    begin_segment(b, h.lane, h.s_next, d);
+    return;
   }
   const bool done_learning =
       (b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits) ||
       n >= P.max_hits;
   if (done_learning) {
-    b.phase[L] = LanePhase::evaluating;
-    b.eval_hits[L] = 0;
-    b.eval_t0[L] = t;
-    b.eval_r0[L] = r;
-    d = decide(b, lane, s_next, false);
+    start_evaluation(b, h);
+    d = decide(b, h.lane, h.s_next, false);
   }
-  emit(n, seg_reward, d, false);
-  begin_segment(b, lane, s_next, d);
+  trace_hit(b, h, n, d, false);
+  begin_segment(b, h.lane, h.s_next, d);
+}
+
+// Convergence, then (modes oriented / adaptive) the start of tuning. The limit cycle is checked
+// only once the exploit streak is a full window long (O(window * p) then, nothing per hit
+// before). Returns true when the lane has begun tuning.
+bool Learner::start_tuning_if_due(LearnerBatch& b, const Hit& h, long n) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const LearnerParams& P = b.params(h.lane);
+  if (b.streak[L] < P.converge_window) return false;
+  int period = 0;
+  if (b.converged_at[L] < 0) {
+    period = cycle_period(b, h.lane, n, P.converge_window);
+    if (period > 0) b.converged_at[L] = n - b.streak[L];
+  }
+  const long since = n - b.converged_at[L];
+  const bool due = tuning_enabled(P) && b.converged_at[L] >= 0 && since >= P.converge_window + P.tune_after_hits &&
+                   since < P.converge_window + P.post_convergence_hits && n < P.max_hits;
+  if (!due) return false;
+  // Tune the cycle the learner exploits now (its period, as at convergence) for the rest of the budget.
+  if (period == 0) period = cycle_period(b, h.lane, n, P.converge_window);
+  if (period == 0) return false;
+  begin_tuning(b, h.lane, period);
+  return true;
 }
 
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace) {

@@ -23,7 +23,7 @@ int index_of(const LearnerBatch& b, int id) {
 }
 int n_params(const LearnerBatch& b) { return 2 * b.shape().eta + b.shape().k; }
 int cycle_len(const LearnerBatch& b, int lane, int cycles) {
-  return cycles * b.tune_period[static_cast<std::size_t>(lane)];
+  return cycles * b.tune.period[static_cast<std::size_t>(lane)];
 }
 
 bool enabled(const LearnerBatch& b, int lane, int id) {
@@ -38,7 +38,7 @@ bool enabled(const LearnerBatch& b, int lane, int id) {
 bool member(const LearnerBatch& b, int lane, int id) {
   const int eta = b.shape().eta;
   const int row = kind_of(b, id) == controller_kind ? eta + index_of(b, id) : index_of(b, id);
-  return b.tune_member[b.at(row, lane)] != 0;
+  return b.tune.member[b.at(row, lane)] != 0;
 }
 
 // The parameter's value: an offset (1 row), a normal (n_I rows) or a controller (m rows).
@@ -62,8 +62,8 @@ void read(LearnerBatch& b, int lane, int id, AlignedVector<double>& dst) {
 // The value of `id` moved by sign * step from its base value (tune_saved): an offset shifts, a
 // normal or a controller rotates in the plane. Returns false when the move is clamped to nothing.
 bool propose(LearnerBatch& b, int lane, int id, double sign, double* out) {
-  const double step = sign * b.tune_delta[b.at(id, lane)];
-  const double* base = &b.tune_saved[b.at(0, lane)];
+  const double step = sign * b.tune.delta[b.at(id, lane)];
+  const double* base = &b.tune.saved[b.at(0, lane)];
   const std::size_t S = static_cast<std::size_t>(b.stride());
   if (kind_of(b, id) == offset_kind) {
     const double lo = b.offset_min[b.at(index_of(b, id), lane)];
@@ -87,16 +87,8 @@ bool feasible(LearnerBatch& b, int lane, int id, const double* vals) {
   }
   bool ok = kind_of(b, id) == controller_kind || dbar_inside_box(b, lane);
   if (ok && kind_of(b, id) != offset_kind) {
-    const int eta = b.shape().eta, k = b.shape().k, nI = b.shape().n_internal;
-    for (int i = 0; i < eta && ok; ++i) {
-      bool any = false;
-      for (int a = 0; a < k && !any; ++a) {
-        double dot = 0.0;
-        for (int j = 0; j < nI; ++j) dot += b.normals[b.at(i * nI + j, lane)] * b.controllers[b.at(a * nI + j, lane)];
-        any = dot < 0.0;
-      }
-      ok = any;
-    }
+    std::vector<std::uint64_t> bits(static_cast<std::size_t>(b.shape().words()));
+    for (int i = 0; i < b.shape().eta && ok; ++i) ok = inward_controllers(b, lane, i, bits.data(), 1);
   }
   for (int j = 0; j < r; ++j) *slot(b, lane, id, j) = old[j];
   return ok;
@@ -122,44 +114,39 @@ bool safe_now(const LearnerBatch& b, int lane, int id, const double* vals) {
 
 void write(LearnerBatch& b, int lane, int id, const double* vals, std::size_t vstride) {
   for (int j = 0; j < rows_of(b, id); ++j) *slot(b, lane, id, j) = vals[static_cast<std::size_t>(j) * vstride];
-  if (kind_of(b, id) != offset_kind) rebuild_valid_sets(b, lane);
+  if (kind_of(b, id) != offset_kind) b.rebuild_caches(lane);  // E(beta) follows the new normal / controller
 }
 
 // Boundaries and controllers used by the last `p` decisions (codes beta * k + xi in the ring).
 void record_members(LearnerBatch& b, int lane) {
   const int eta = b.shape().eta, k = b.shape().k, R = b.shape().cycle_window;
-  const int p = b.tune_period[static_cast<std::size_t>(lane)];
-  for (int r = 0; r < eta + k; ++r) b.tune_member[b.at(r, lane)] = 0;
+  const int p = b.tune.period[static_cast<std::size_t>(lane)];
+  for (int r = 0; r < eta + k; ++r) b.tune.member[b.at(r, lane)] = 0;
   const long n = b.hits[static_cast<std::size_t>(lane)];
   for (long t = n - 1; t >= n - p && t >= 0; --t) {
     const int code = b.cycle_ring[b.at(static_cast<int>(t % R), lane)];
     if (code < 0) continue;
     const int s = code / k, a = code % k;
-    if (s >= 1) b.tune_member[b.at(s - 1, lane)] = 1;
-    b.tune_member[b.at(eta + a, lane)] = 1;
+    if (s >= 1) b.tune.member[b.at(s - 1, lane)] = 1;
+    b.tune.member[b.at(eta + a, lane)] = 1;
   }
 }
 
-// The last `M` decisions repeat with the cycle's period.
+// The last `M` decisions (the current hit's is not yet recorded) repeat with the cycle's period.
 bool periodic_window(const LearnerBatch& b, int lane, long M) {
-  const int R = b.shape().cycle_window, p = b.tune_period[static_cast<std::size_t>(lane)];
-  const long n = b.hits[static_cast<std::size_t>(lane)];
-  for (long t = n - 1; t >= n - M; --t)
-    if (t - p < 0 || b.cycle_ring[b.at(static_cast<int>(t % R), lane)] !=
-                         b.cycle_ring[b.at(static_cast<int>((t - p) % R), lane)])
-      return false;
-  return true;
+  const auto L = static_cast<std::size_t>(lane);
+  return cycle_repeats(b, lane, b.hits[L] - 1, M, b.tune.period[L]);
 }
 
 void set_pending(LearnerBatch& b, int lane, int id, const double* vals) {
-  for (int j = 0; j < rows_of(b, id); ++j) b.tune_pend_val[b.at(j, lane)] = vals[j];
-  b.tune_pend[static_cast<std::size_t>(lane)] = id;
-  b.tune_wait[static_cast<std::size_t>(lane)] = 0;
+  for (int j = 0; j < rows_of(b, id); ++j) b.tune.pend_val[b.at(j, lane)] = vals[j];
+  b.tune.pend[static_cast<std::size_t>(lane)] = id;
+  b.tune.wait[static_cast<std::size_t>(lane)] = 0;
 }
 void set_pending_revert(LearnerBatch& b, int lane) {
-  const int id = b.tune_param[static_cast<std::size_t>(lane)];
+  const int id = b.tune.param[static_cast<std::size_t>(lane)];
   double v[8];
-  for (int j = 0; j < rows_of(b, id); ++j) v[j] = b.tune_saved[b.at(j, lane)];
+  for (int j = 0; j < rows_of(b, id); ++j) v[j] = b.tune.saved[b.at(j, lane)];
   set_pending(b, lane, id, v);
 }
 
@@ -172,37 +159,37 @@ void next_trial(LearnerBatch& b, int lane) {
   const int T = n_params(b);
   double vals[8];
   for (int c = 0; c < T; ++c) {
-    const int id = (b.tune_cursor[L] + c) % T;
+    const int id = (b.tune.cursor[L] + c) % T;
     if (!enabled(b, lane, id) || !member(b, lane, id)) continue;
-    while (b.tune_delta[b.at(id, lane)] >= P.tune_min_step) {
-      b.tune_param[L] = id;
-      read(b, lane, id, b.tune_saved);
+    while (b.tune.delta[b.at(id, lane)] >= P.tune_min_step) {
+      b.tune.param[L] = id;
+      read(b, lane, id, b.tune.saved);
       for (double sign : {1.0, -1.0}) {
         if (propose(b, lane, id, sign, vals) && feasible(b, lane, id, vals)) {
-          b.tune_state[L] = sign > 0 ? tune_plus : tune_minus;
-          b.tune_cursor[L] = id;
-          ++b.tune_trials[L];
+          b.tune.state[L] = sign > 0 ? tune_plus : tune_minus;
+          b.tune.cursor[L] = id;
+          ++b.tune.trials[L];
           set_pending(b, lane, id, vals);
           return;
         }
       }
-      b.tune_delta[b.at(id, lane)] *= 0.5;
+      b.tune.delta[b.at(id, lane)] *= 0.5;
     }
   }
-  b.tune_state[L] = tune_idle;
+  b.tune.state[L] = tune_idle;
 }
 
 bool try_apply(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
-  const int id = b.tune_pend[L];
-  const double* v = &b.tune_pend_val[b.at(0, lane)];
+  const int id = b.tune.pend[L];
+  const double* v = &b.tune.pend_val[b.at(0, lane)];
   if (!safe_now(b, lane, id, v)) return false;
   write(b, lane, id, v, static_cast<std::size_t>(b.stride()));
-  b.tune_pend[L] = -1;
-  b.tune_count[L] = 0;
+  b.tune.pend[L] = -1;
+  b.tune.count[L] = 0;
   // A trial leaves the base values; a revert (or the final one) returns to them.
-  const std::int32_t st = b.tune_state[L];
-  b.tune_dirty[L] = st == tune_plus || st == tune_minus ? 1 : 0;
+  const std::int32_t st = b.tune.state[L];
+  b.tune.dirty[L] = st == tune_plus || st == tune_minus ? 1 : 0;
   return true;
 }
 
@@ -236,77 +223,47 @@ bool dbar_inside_box(const LearnerBatch& b, int lane) {
   return true;
 }
 
-bool rebuild_valid_sets(LearnerBatch& b, int lane) {
-  const BatchShape& sh = b.shape();
-  const int eta = sh.eta, k = sh.k, nI = sh.n_internal, words = sh.words();
-  bool all = true;
-  for (int s = 0; s <= eta; ++s) {
-    for (int w = 0; w < words; ++w) b.valid_bits[b.at(s * words + w, lane)] = 0;
-    if (s > 0)
-      for (int w = 0; w < words; ++w) b.inward_bits[b.at((s - 1) * words + w, lane)] = 0;
-    int count = 0;
-    for (int a = 0; a < k; ++a) {
-      bool v = true;
-      if (s > 0) {
-        double dot = 0.0;
-        for (int j = 0; j < nI; ++j)
-          dot += b.normals[b.at((s - 1) * nI + j, lane)] * b.controllers[b.at(a * sh.n_input + j, lane)];
-        v = dot < 0.0;
-        if (v) b.inward_bits[b.at((s - 1) * words + a / 64, lane)] |= std::uint64_t{1} << (a % 64);
-      }
-      b.valid[b.at(s * k + a, lane)] = v ? 1 : 0;
-      if (v) {
-        b.valid_bits[b.at(s * words + a / 64, lane)] |= std::uint64_t{1} << (a % 64);
-        ++count;
-      }
-    }
-    all = all && count > 0;
-  }
-  Learner::rebuild_caches(b, lane);
-  return all;
-}
-
 void begin_tuning(LearnerBatch& b, int lane, int period) {
   const auto L = static_cast<std::size_t>(lane);
   const LearnerParams& P = b.params(lane);
   b.phase[L] = LanePhase::tuning;
-  b.tune_start[L] = b.hits[L];
-  b.tune_period[L] = period;
-  for (int id = 0; id < n_params(b); ++id) b.tune_delta[b.at(id, lane)] = P.tune_step;
+  b.tune.start[L] = b.hits[L];
+  b.tune.period[L] = period;
+  for (int id = 0; id < n_params(b); ++id) b.tune.delta[b.at(id, lane)] = P.tune_step;
   record_members(b, lane);
-  b.tune_state[L] = tune_base;
-  b.tune_pend[L] = -1;
-  b.tune_count[L] = 0;
-  b.tune_cursor[L] = 0;
-  b.tune_dirty[L] = 0;
+  b.tune.state[L] = tune_base;
+  b.tune.pend[L] = -1;
+  b.tune.count[L] = 0;
+  b.tune.cursor[L] = 0;
+  b.tune.dirty[L] = 0;
 }
 
 void tuning_hit(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
   const LearnerParams& P = b.params(lane);
-  std::int32_t& st = b.tune_state[L];
+  std::int32_t& st = b.tune.state[L];
   if (st == tune_finished) return;
-  ++b.tune_count[L];
-  const long p = b.tune_period[L];
-  if (b.tune_pend[L] >= 0) {
+  ++b.tune.count[L];
+  const long p = b.tune.period[L];
+  if (b.tune.pend[L] >= 0) {
     if (!try_apply(b, lane)) {
       // A change that finds no safe hit in 8 cycles is given up: an untried trial counts as a
       // failure; a revert that cannot land makes the current values the base (re-measured).
-      if (++b.tune_wait[L] > 8 * p) {
-        b.tune_pend[L] = -1;
-        b.tune_count[L] = 0;
+      if (++b.tune.wait[L] > 8 * p) {
+        b.tune.pend[L] = -1;
+        b.tune.count[L] = 0;
         if (st == tune_plus || st == tune_minus) {
-          if (b.tune_dirty[L]) {
+          if (b.tune.dirty[L]) {
             set_pending_revert(b, lane);
             st = tune_revert;
           } else {
-            b.tune_delta[b.at(b.tune_param[L], lane)] *= 0.5;
+            b.tune.delta[b.at(b.tune.param[L], lane)] *= 0.5;
             next_trial(b, lane);
           }
         } else if (st == tune_final) {
           st = tune_finished;
         } else {
-          b.tune_dirty[L] = 0;
+          b.tune.dirty[L] = 0;
           st = tune_base;
         }
       }
@@ -315,86 +272,86 @@ void tuning_hit(LearnerBatch& b, int lane) {
     if (st != tune_plus && st != tune_minus) {
       if (st == tune_final) st = tune_finished;
       else if (st == tune_revert) next_trial(b, lane);
-      if (b.tune_pend[L] >= 0) try_apply(b, lane);  // the next trial may land at once
+      if (b.tune.pend[L] >= 0) try_apply(b, lane);  // the next trial may land at once
     }
     return;
   }
   if (st == tune_revert) {  // waiting with nothing pending: a step shrank; look again
     next_trial(b, lane);
-    if (b.tune_pend[L] >= 0) try_apply(b, lane);
+    if (b.tune.pend[L] >= 0) try_apply(b, lane);
     return;
   }
   if (st != tune_base && st != tune_plus && st != tune_minus) return;
   const long Sh = cycle_len(b, lane, P.tune_settle_cycles), M = cycle_len(b, lane, P.tune_measure_cycles);
   const double t = b.t[L], r = b.x[b.at(b.system().reward_row(), lane)];
   const int nI = b.shape().n_internal;
-  const long c = b.tune_count[L];
+  const long c = b.tune.count[L];
   if (c == Sh) {
-    b.tune_t0[L] = t;
-    b.tune_r0[L] = r;
+    b.tune.t0[L] = t;
+    b.tune.r0[L] = r;
   }
   // Stability: x_I at the same point of the cycle, one cycle apart, at the start and the end of
   // the measurement. An attracting cycle's distances shrink; an unstable one's grow.
   auto dist_to_snap = [&](int row0) {
     double d2 = 0.0;
     for (int j = 0; j < nI; ++j) {
-      const double d = b.x[b.at(j, lane)] - b.tune_snap[b.at(row0 + j, lane)];
+      const double d = b.x[b.at(j, lane)] - b.tune.snap[b.at(row0 + j, lane)];
       d2 += d * d;
     }
     return std::sqrt(d2);
   };
   auto snap = [&](int row0) {
-    for (int j = 0; j < nI; ++j) b.tune_snap[b.at(row0 + j, lane)] = b.x[b.at(j, lane)];
+    for (int j = 0; j < nI; ++j) b.tune.snap[b.at(row0 + j, lane)] = b.x[b.at(j, lane)];
   };
   if (c == Sh) snap(0);
   if (c == Sh + p) {
-    b.tune_e1[L] = dist_to_snap(0);
+    b.tune.e1[L] = dist_to_snap(0);
     snap(0);
   }
   if (c == Sh + M - p) snap(nI);
   if (c < Sh + M) return;
-  const double rate = (r - b.tune_r0[L]) / (t - b.tune_t0[L]);
+  const double rate = (r - b.tune.r0[L]) / (t - b.tune.t0[L]);
   const double width = (b.system().upper() - b.system().lower()).maxCoeff();
   const double e2 = dist_to_snap(nI);
-  const bool stable = e2 < 1e-9 * width || e2 <= P.tune_contraction * b.tune_e1[L];
+  const bool stable = e2 < 1e-9 * width || e2 <= P.tune_contraction * b.tune.e1[L];
   const bool same_period = periodic_window(b, lane, M) && stable;
   if (st == tune_base) {
-    b.tune_base[L] = rate;
+    b.tune.base[L] = rate;
     next_trial(b, lane);
-  } else if (same_period && rate > b.tune_base[L] + 1e-12) {  // kept
-    const int id = b.tune_param[L];
-    b.tune_base[L] = rate;
-    b.tune_dirty[L] = 0;
-    ++b.tune_accepted[L];
-    double& d = b.tune_delta[b.at(id, lane)];
+  } else if (same_period && rate > b.tune.base[L] + 1e-12) {  // kept
+    const int id = b.tune.param[L];
+    b.tune.base[L] = rate;
+    b.tune.dirty[L] = 0;
+    ++b.tune.accepted[L];
+    double& d = b.tune.delta[b.at(id, lane)];
     d = std::min(2.0 * d, P.tune_max_step);
     record_members(b, lane);
-    b.tune_cursor[L] = (id + 1) % n_params(b);
+    b.tune.cursor[L] = (id + 1) % n_params(b);
     next_trial(b, lane);
   } else {
-    const int id = b.tune_param[L];
+    const int id = b.tune.param[L];
     double vals[8];
     if (st == tune_plus && propose(b, lane, id, -1.0, vals) && feasible(b, lane, id, vals)) {
       st = tune_minus;
-      ++b.tune_trials[L];
+      ++b.tune.trials[L];
       set_pending(b, lane, id, vals);
     } else {
-      b.tune_delta[b.at(id, lane)] *= 0.5;
-      b.tune_cursor[L] = (id + 1) % n_params(b);
+      b.tune.delta[b.at(id, lane)] *= 0.5;
+      b.tune.cursor[L] = (id + 1) % n_params(b);
       set_pending_revert(b, lane);
       st = tune_revert;
     }
   }
-  if (b.tune_pend[L] >= 0) try_apply(b, lane);
+  if (b.tune.pend[L] >= 0) try_apply(b, lane);
 }
 
 bool tuning_finish(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
-  std::int32_t& st = b.tune_state[L];
+  std::int32_t& st = b.tune.state[L];
   if (st == tune_finished) return true;
   if (st == tune_final) return false;
-  if (!b.tune_dirty[L]) {
-    b.tune_pend[L] = -1;
+  if (!b.tune.dirty[L]) {
+    b.tune.pend[L] = -1;
     st = tune_finished;
     return true;
   }

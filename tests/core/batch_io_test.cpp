@@ -2,8 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <map>
 #include <sstream>
+#include <string>
+#include <type_traits>
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/learner.hpp"
@@ -15,19 +22,54 @@ namespace {
 
 struct Interrupt {};
 
-// Forwards to the learner and interrupts the run (as a dropped link would) after `after` calls.
+// Forwards to the learner and interrupts the run (as a dropped link would) after `after` calls,
+// or at the first call after which `when` holds.
 class InterruptingHandler final : public HitHandler {
  public:
   InterruptingHandler(Learner& l, int after) : l_(l), after_(after) {}
+  InterruptingHandler(Learner& l, std::function<bool(const LearnerBatch&)> when) : l_(l), when_(std::move(when)) {}
   void on_hits(LearnerBatch& b, std::span<const int> lanes) override {
     l_.on_hits(b, lanes);
-    if (++calls_ == after_) throw Interrupt{};
+    if (++calls_ == after_ || (when_ && when_(b))) throw Interrupt{};
   }
 
  private:
   Learner& l_;
-  int after_, calls_ = 0;
+  int after_ = -1, calls_ = 0;
+  std::function<bool(const LearnerBatch&)> when_;
 };
+
+// Every buffer's bytes, by name; `with_caches` false: only the saved ones.
+std::map<std::string, std::string> buffer_bytes(const LearnerBatch& b, bool with_caches = false) {
+  std::map<std::string, std::string> out;
+  b.for_each_buffer([&](const char* name, const auto& v, BufferRole role) {
+    if (with_caches || role != BufferRole::cache)
+      out[name].assign(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+  });
+  return out;
+}
+
+// Changes every element of a buffer (a phase to the next phase).
+template <class T>
+void perturb(AlignedVector<T>& v) {
+  for (T& e : v) {
+    if constexpr (std::is_enum_v<T>) e = static_cast<T>((static_cast<int>(e) + 1) % 5);
+    else if constexpr (std::is_floating_point_v<T>) e = e + 0.375;
+    else e = static_cast<T>(e + 1);
+  }
+}
+
+void expect_same_results(const LaneResult& a, const LaneResult& b, const std::string& what) {
+  EXPECT_FALSE(b.failed) << b.failure;
+  EXPECT_EQ(a.iterations, b.iterations) << what;
+  EXPECT_EQ(a.learning_hits, b.learning_hits) << what;
+  EXPECT_EQ(a.tune_trials, b.tune_trials) << what;
+  EXPECT_EQ(a.tune_accepted, b.tune_accepted) << what;
+  EXPECT_EQ(a.tune_start, b.tune_start) << what;
+  EXPECT_EQ(std::memcmp(&a.tune_rate, &b.tune_rate, sizeof(double)), 0) << what;
+  EXPECT_EQ(std::memcmp(&a.greedy_rate, &b.greedy_rate, sizeof(double)), 0) << a.greedy_rate << " vs " << b.greedy_rate;
+  EXPECT_EQ(std::memcmp(&a.sim_time, &b.sim_time, sizeof(double)), 0) << what;
+}
 
 template <class T>
 bool same_bits(const AlignedVector<T>& a, const AlignedVector<T>& b) {
@@ -94,16 +136,126 @@ TEST(BatchIo, RefusesAnotherProblemShapeOrVersion) {
     return std::string("loaded");
   };
   LearnerBatch other_seed = testing::brockett_batch(1, 4, 32, short_params(), 12);
-  EXPECT_NE(load_into(other_seed, bytes).find("different problem (its controllers differ"), std::string::npos);
+  EXPECT_NE(load_into(other_seed, bytes).find("different problem (its problem_id differ"), std::string::npos);
   LearnerBatch other_k = testing::brockett_batch(1, 4, 16, short_params(), 11);
   EXPECT_NE(load_into(other_k, bytes).find("k = 32, this run has 16"), std::string::npos);
   LearnerBatch same = testing::brockett_batch(1, 4, 32, short_params(), 11);
   EXPECT_NE(load_into(same, bytes.substr(0, bytes.size() / 2)).find("truncated"), std::string::npos);
-  std::string v2 = bytes;
-  v2[8] = 2;  // the version word follows the 8-byte magic
-  EXPECT_NE(load_into(same, v2).find("has version 2"), std::string::npos);
+  std::string v1 = bytes;
+  v1[8] = static_cast<char>(kBatchStateVersion - 1);  // the version word follows the 8-byte magic
+  EXPECT_NE(load_into(same, v1).find("has version " + std::to_string(kBatchStateVersion - 1) + ", this build reads version " +
+                                     std::to_string(kBatchStateVersion)),
+            std::string::npos);
   EXPECT_NE(load_into(same, "garbage garbage").find("not a hybridlearn learner state"), std::string::npos);
   EXPECT_EQ(load_into(same, bytes), "loaded");
+}
+
+// A run saved in the middle of cycle tuning (mode adaptive: offsets, normals and controllers are
+// being changed) continues bit for bit as the run that was never interrupted.
+TEST(BatchIo, SaveLoadInTheMiddleOfTuningContinuesBitIdentically) {
+  LearnerParams p = apply_mode({}, "adaptive");
+  ASSERT_TRUE(p.tune_offsets && p.learn_orientation && p.learn_controllers);
+  p.post_convergence_hits = 3000;
+  p.tune_after_hits = 1000;
+  p.eval_hits = 300;
+  auto make = [&] { return testing::brockett_batch(4, 4, 32, p, 21); };
+  AnalyticIntegrator integ;
+  LearnerBatch whole = make();
+  train(whole, integ);
+  for (long trials : {1L, 6L}) {  // just after the first trial began, and later
+    LearnerBatch first = make();
+    Learner l1;
+    l1.start(first);
+    InterruptingHandler h(l1, [trials](const LearnerBatch& b) {
+      for (int l = 0; l < b.lanes(); ++l)
+        if (b.phase[static_cast<std::size_t>(l)] == LanePhase::tuning && b.tune.trials[static_cast<std::size_t>(l)] >= trials)
+          return true;
+      return false;
+    });
+    ASSERT_THROW(integ.run(first, h), Interrupt) << "no lane reached tuning";
+    std::stringstream file;
+    save_batch_state(first, file);
+    LearnerBatch resumed = make();
+    load_batch_state(resumed, file, "state");
+    EXPECT_EQ(buffer_bytes(first, true), buffer_bytes(resumed, true)) << "the rebuilt caches equal the saved run's";
+    Learner l2;
+    integ.run(resumed, l2);
+    long accepted = 0;
+    for (int l = 0; l < 4; ++l) {
+      expect_same_results(whole.results[static_cast<std::size_t>(l)], resumed.results[static_cast<std::size_t>(l)],
+                          "trials " + std::to_string(trials) + " lane " + std::to_string(l));
+      accepted += resumed.results[static_cast<std::size_t>(l)].tune_accepted;
+    }
+    EXPECT_GT(accepted, 0);  // the tuning changed parameters after the resume point too
+    EXPECT_EQ(buffer_bytes(whole, true), buffer_bytes(resumed, true));  // normals, controllers, tune.* ...
+  }
+}
+
+TEST(BatchIo, OlderVersionIsRefusedNamingTheFileAndTheVersions) {
+  LearnerBatch a = testing::brockett_batch(1, 4, 32, short_params());
+  const std::string path = ::testing::TempDir() + "batch_io_old_version.state";
+  save_batch_state(a, path, "--state");
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  bytes[8] = 1;  // what the first format wrote
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << bytes;
+  try {
+    load_batch_state(a, path, "--resume");
+    ADD_FAILURE() << "an old state was loaded";
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.culprit(), "--resume " + path);
+    EXPECT_NE(e.reason().find("version 1"), std::string::npos) << e.reason();
+    EXPECT_NE(e.reason().find("version " + std::to_string(kBatchStateVersion)), std::string::npos) << e.reason();
+  }
+  std::remove(path.c_str());
+}
+
+// Every state and stat buffer of the table is saved and restored: each is changed, saved, and
+// found changed in a fresh batch after the load. A changed param buffer refuses the file by name.
+TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
+  LearnerBatch changed = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+  const auto fresh = buffer_bytes(changed);
+  int restored = 0;
+  changed.for_each_buffer([&](const char*, auto& v, BufferRole role) {
+    if (role == BufferRole::state || role == BufferRole::stat) perturb(v), ++restored;
+  });
+  std::stringstream file;
+  save_batch_state(changed, file);
+  LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+  load_batch_state(loaded, file, "state");
+  const auto want = buffer_bytes(changed), got = buffer_bytes(loaded);
+  int checked = 0;
+  loaded.for_each_buffer([&](const char* name, const auto&, BufferRole role) {
+    if (role == BufferRole::cache) return;
+    EXPECT_EQ(got.at(name), want.at(name)) << name << " was not restored";
+    if (role != BufferRole::param) EXPECT_NE(got.at(name), fresh.at(name)) << name << " was not changed";
+    ++checked;
+  });
+  EXPECT_EQ(checked, static_cast<int>(want.size()));
+  EXPECT_GT(restored, 40);  // the batch's and the tuning's lists
+  // A param buffer that differs: the file belongs to another problem, and nothing is loaded.
+  LearnerBatch other = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+  const auto before = buffer_bytes(other, true);
+  other.for_each_buffer([&](const char* name, auto& v, BufferRole role) {
+    if (role != BufferRole::param) return;
+    LearnerBatch mine = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+    mine.for_each_buffer([&](const char* n2, auto& v2, BufferRole) {
+      if (std::string(n2) == name) perturb(v2);
+    });
+    std::stringstream f;
+    save_batch_state(mine, f);
+    try {
+      load_batch_state(other, f, "state");
+      ADD_FAILURE() << name << ": a changed param buffer was accepted";
+    } catch (const ValidationError& e) {
+      EXPECT_NE(e.reason().find(std::string("its ") + name + " differ"), std::string::npos) << e.reason();
+    }
+    (void)v;
+  });
+  EXPECT_EQ(buffer_bytes(other, true), before);
 }
 
 }  // namespace

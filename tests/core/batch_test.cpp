@@ -2,6 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
+#include <map>
+#include <random>
+#include <string>
+
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/learner.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
@@ -60,6 +65,108 @@ void expect_batch_independent() {
   }
   EXPECT_EQ(b1.results[0].greedy_rate, b64.results[0].greedy_rate);
   EXPECT_EQ(b1.results[0].iterations, b64.results[0].iterations);
+}
+
+namespace {
+
+// Every cache buffer's bytes, by name.
+std::map<std::string, std::string> cache_bytes(const LearnerBatch& b) {
+  std::map<std::string, std::string> out;
+  b.for_each_buffer([&](const char* name, const auto& v, BufferRole role) {
+    if (role == BufferRole::cache) out[name].assign(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(v[0]));
+  });
+  return out;
+}
+
+// x_I in the plane, three inputs: dx_I/dt = (u_1, u_2), u_3 drives nothing. Not flagged f_I = u
+// (m != n_I), so its E(beta) comes from the sampled faces at set-up.
+class ThreeInputPlane final : public HybridSystem {
+ public:
+  ThreeInputPlane() : HybridSystem(2, 1, 3, Eigen::Vector2d(-1, -1), Eigen::Vector2d(1, 1)) {}
+  std::string_view name() const override { return "three-input-plane"; }
+  void flow(int lanes, int stride, const double* x, const double* u, const double*, double* dx) const override {
+    for (int l = 0; l < lanes; ++l) {
+      dx[l] = u[l];
+      dx[stride + l] = u[stride + l];
+      dx[2 * stride + l] = x[l] * u[stride + l] - x[stride + l] * u[l];
+      dx[3 * stride + l] = dx[2 * stride + l];
+    }
+  }
+};
+
+}  // namespace
+
+// After many Q writes and learning updates through set_q / learn_q, the incrementally kept caches
+// equal a rebuild from scratch. Values from a small set, so ties of the argmax happen often.
+TEST(LearnerBatch, QWritesKeepTheCachesEqualToAFullRebuild) {
+  LearnerBatch b = testing::brockett_batch(3, 4, 32);
+  std::mt19937 gen(12345);
+  std::uniform_int_distribution<int> lane(0, 2), state(0, 4), ctl(0, 31), value(-2, 3), learn(0, 1);
+  for (int i = 0; i < 20000; ++i) {
+    const int l = lane(gen), s = state(gen), a = ctl(gen);
+    const double v = 0.25 * value(gen);
+    if (learn(gen)) b.learn_q(l, s, a, v);
+    else b.set_q(l, s, a, v);
+    if (i % 1000 != 999) continue;
+    const auto kept = cache_bytes(b);
+    for (int r = 0; r < 3; ++r) b.rebuild_caches(r);
+    for (const auto& [name, bytes] : cache_bytes(b)) ASSERT_EQ(kept.at(name), bytes) << name << " after " << i + 1;
+  }
+  long updates = 0;
+  for (int r = 0; r < 3; ++r)
+    for (int pair = 0; pair < 5 * 32; ++pair) updates += b.q_count[b.at(pair, r)];
+  EXPECT_GT(updates, 9000);  // the learning updates ran, and reached the histories
+}
+
+// The E(beta) function reads controller a's inputs at rows a*m + j: with m = 3 != n_I = 2 it must
+// agree with the set-up's E(beta) (a*n_I would read other controllers' inputs).
+TEST(LearnerBatch, InwardControllersIndexControllersByInputCount) {
+  LearningProblem p;
+  p.system = std::make_shared<const ThreeInputPlane>();
+  p.boundaries = BoundarySet::regular_polygon(4, Eigen::Vector2d::Zero(), 0.05, 1.0);
+  p.boundaries.offsets.setConstant(0.5);
+  std::mt19937 gen(7);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  p.controllers.inputs.resize(16, 3);
+  for (int a = 0; a < 16; ++a) p.controllers.inputs.row(a) << unit(gen), unit(gen), 5.0 * unit(gen);
+  p.initial_state = Eigen::Vector3d::Zero();
+  const ValidSets want = validate_problem(p);
+  LearnerBatch b({p}, {LearnerParams{}}, {1});
+  std::uint64_t bits = 0;
+  int differ = 0;
+  for (int i = 0; i < 4; ++i) {
+    inward_controllers(b, 0, i, &bits, 1);
+    for (int a = 0; a < 16; ++a) {
+      EXPECT_EQ(((bits >> a) & 1u) != 0, want.valid(i + 1, a)) << "face " << i + 1 << " controller " << a + 1;
+      EXPECT_EQ(b.is_valid(0, i + 1, a), want.valid(i + 1, a));
+      differ += want.valid(i + 1, a) != want.valid(i + 1, (a + 8) % 16);
+    }
+  }
+  EXPECT_GT(differ, 0);  // the sets depend on which controller is read
+}
+
+// A failed lane's result keeps all it has done, the tuning's numbers included.
+TEST(LearnerBatch, FailedLaneKeepsItsTuneFields) {
+  LearnerBatch b = testing::brockett_batch(2, 4, 32);
+  b.tune.trials[1] = 12;
+  b.tune.accepted[1] = 5;
+  b.tune.base[1] = 0.875;
+  b.tune.start[1] = 4321;
+  b.hits[1] = 5000;
+  b.converged_at[1] = 300;
+  b.fail_lane(1, "injected");
+  const LaneResult& r = b.results[1];
+  EXPECT_TRUE(r.failed);
+  EXPECT_EQ(r.failure, "injected");
+  EXPECT_EQ(r.tune_trials, 12);
+  EXPECT_EQ(r.tune_accepted, 5);
+  EXPECT_EQ(r.tune_rate, 0.875);
+  EXPECT_EQ(r.tune_start, 4321);
+  EXPECT_EQ(r.learning_hits, 5000);
+  EXPECT_EQ(r.iterations, 300);
+  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(b.phase[1], LanePhase::failed);
+  EXPECT_EQ(b.results[0].tune_start, -1);  // the other lane untouched
 }
 
 TEST(LearnerBatch, ResultsIndependentOfBatchSizeAnalytic) { expect_batch_independent<AnalyticIntegrator>(); }

@@ -31,7 +31,7 @@ void place_hit(LearnerBatch& b, int s, int a, int face, Eigen::Vector2d x, doubl
   for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.at(a * 2 + j, 0)];
 }
 
-double& Q(LearnerBatch& b, int s, int a) { return b.q[b.at(s * b.shape().k + a, 0)]; }
+double Q(const LearnerBatch& b, int s, int a) { return b.q[b.at(s * b.shape().k + a, 0)]; }
 
 void set_history(LearnerBatch& b, int s, int a, std::initializer_list<double> vals) {
   const int W = b.shape().window, k = b.shape().k;
@@ -47,11 +47,10 @@ TEST(Learner, UpdateTenOnHandComputedNumbers) {
   p.step = BoundaryStep::frozen;
   LearnerBatch b = one_lane(testing::square_problem(0.5), p);
   // State 1 (boundary 1, normal +x), controller 3 (index 2, -x) flew to boundary 3 (normal -x).
-  Q(b, 1, 2) = 0.1;
-  Q(b, 3, 0) = 0.8;   // the only valid controller at boundary 3 (+x)
-  Q(b, 3, 1) = 50.0;  // invalid at boundary 3: must not enter max_a Q(s', a)
+  b.set_q(0, 1, 2, 0.1);
+  b.set_q(0, 3, 0, 0.8);   // the only valid controller at boundary 3 (+x)
+  b.set_q(0, 3, 1, 50.0);  // invalid at boundary 3: must not enter max_a Q(s', a)
   place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
-  Learner::rebuild_caches(b, 0);  // Q was edited by hand
   Learner L;
   const int lane = 0;
   L.on_hits(b, std::span<const int>(&lane, 1));
@@ -92,11 +91,11 @@ TEST(Learner, AlphaDecayUsesThePairsUpdateCount) {
   p.step = BoundaryStep::frozen;
   p.alpha_decay = 2.0;
   LearnerBatch b = one_lane(testing::square_problem(0.5), p);
-  Q(b, 1, 2) = 0.1;
-  Q(b, 3, 0) = 0.8;
+  b.set_q(0, 1, 2, 0.1);
+  b.set_q(0, 3, 0, 0.8);
   set_history(b, 1, 2, {0.1, 0.1, 0.1, 0.1, 0.1, 0.1});  // 6 earlier updates of (1, 3)
   place_hit(b, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
-  Learner::rebuild_caches(b, 0);
+  b.rebuild_caches(0);  // the histories were edited by hand
   Learner L;
   const int lane = 0;
   L.on_hits(b, std::span<const int>(&lane, 1));
@@ -105,10 +104,9 @@ TEST(Learner, AlphaDecayUsesThePairsUpdateCount) {
   EXPECT_EQ(b.q_count[b.at(1 * 4 + 2, 0)], 7);
   // A pair's first update uses alpha itself (the UpdateTen number).
   LearnerBatch c = one_lane(testing::square_problem(0.5), p);
-  Q(c, 1, 2) = 0.1;
-  Q(c, 3, 0) = 0.8;
+  c.set_q(0, 1, 2, 0.1);
+  c.set_q(0, 3, 0, 0.8);
   place_hit(c, 1, 2, 2, {-0.5, 0.0}, 1.0, 3.0, 0.1, 0.5);
-  Learner::rebuild_caches(c, 0);
   L.on_hits(c, std::span<const int>(&lane, 1));
   EXPECT_NEAR(Q(c, 1, 2), 0.325, 1e-15);
 }
@@ -153,15 +151,15 @@ TEST(Learner, AlphaDecayMustBeFiniteAndNonNegative) {
 
 TEST(Learner, VarianceWindowUnderVisitedPairsGetSigmaInf) {
   LearnerBatch b = one_lane(testing::square_problem());
-  EXPECT_EQ(Learner::pair_variance(b, 0, 1, 2), 100.0);
+  EXPECT_EQ(b.pair_variance(0, 1, 2), 100.0);
   set_history(b, 1, 2, {1.0, 2.0});
-  EXPECT_EQ(Learner::pair_variance(b, 0, 1, 2), 100.0);  // 2 < sigma_n^2 = 3 updates
+  EXPECT_EQ(b.pair_variance(0, 1, 2), 100.0);  // 2 < sigma_n^2 = 3 updates
   set_history(b, 1, 2, {1.0, 2.0, 4.0});
   // population variance of {1, 2, 4}: mean 7/3, ((4/3)^2 + (1/3)^2 + (5/3)^2) / 3 = 14/9
-  EXPECT_NEAR(Learner::pair_variance(b, 0, 1, 2), 14.0 / 9.0, 1e-14);
+  EXPECT_NEAR(b.pair_variance(0, 1, 2), 14.0 / 9.0, 1e-14);
   // A ring: a fourth value replaces the oldest -> {5, 2, 4}
   set_history(b, 1, 2, {1.0, 2.0, 4.0, 5.0});
-  EXPECT_NEAR(Learner::pair_variance(b, 0, 1, 2), 14.0 / 9.0, 1e-14);
+  EXPECT_NEAR(b.pair_variance(0, 1, 2), 14.0 / 9.0, 1e-14);
 }
 
 TEST(Learner, ExplorationDrawsProportionalToVariance) {
@@ -172,7 +170,7 @@ TEST(Learner, ExplorationDrawsProportionalToVariance) {
   b.x[b.at(1, 0)] = 0.0;
   std::vector<int> valid;
   for (int a = 0; a < 32; ++a)
-    if (b.valid[b.at(1 * 32 + a, 0)]) valid.push_back(a);
+    if (b.is_valid(0, 1, a)) valid.push_back(a);
   ASSERT_GE(valid.size(), 8u);
   double total = 0;
   std::map<int, double> expect;
@@ -182,14 +180,14 @@ TEST(Learner, ExplorationDrawsProportionalToVariance) {
     expect[valid[j]] = 2 * d * d / 3;
     total += 2 * d * d / 3;
   }
-  Learner::rebuild_caches(b, 0);
+  b.rebuild_caches(0);  // the histories were edited by hand
   Learner L;
   std::map<int, int> count;
   const int n = 40000;
   for (int i = 0; i < n; ++i) {
     const Learner::Decision d = L.decide(b, 0, 1, true);
     ASSERT_TRUE(d.explore);  // V(s) has no history yet: sigma_inf^2
-    ASSERT_TRUE(b.valid[b.at(32 + d.xi, 0)]) << "drew an invalid controller";
+    ASSERT_TRUE(b.is_valid(0, 1, d.xi)) << "drew an invalid controller";
     ++count[d.xi];
   }
   for (auto [a, w] : expect) {
@@ -205,16 +203,16 @@ TEST(Learner, ExploitationPicksTheArgmaxOverValidControllersOnly) {
   b.x[b.at(1, 0)] = 0.0;
   int invalid = -1, best = -1;
   for (int a = 0; a < 32; ++a) {
-    const bool v = b.valid[b.at(32 + a, 0)];
+    const bool v = b.is_valid(0, 1, a);
     if (!v && invalid < 0) invalid = a;
     if (v) set_history(b, 1, a, {0.5, 0.5, 0.5});
     if (v && best < 0 && a > 3) best = a;
   }
   for (int w = 0; w < 3; ++w) b.v_hist[b.at(1 * 3 + w, 0)] = 2.0;
   b.v_count[b.at(1, 0)] = 3;
-  Q(b, 1, invalid) = 100.0;
-  Q(b, 1, best) = 2.0;
-  Learner::rebuild_caches(b, 0);
+  b.set_q(0, 1, invalid, 100.0);
+  b.set_q(0, 1, best, 2.0);
+  b.rebuild_caches(0);  // the histories were edited by hand
   Learner L;
   const Learner::Decision d = L.decide(b, 0, 1, true);
   EXPECT_FALSE(d.explore);
@@ -229,16 +227,16 @@ TEST(Learner, LiteralRuleNeedsEveryPairBelowThreshold) {
   b.x[b.at(1, 0)] = 0.0;
   std::vector<int> valid;
   for (int a = 0; a < 32; ++a)
-    if (b.valid[b.at(32 + a, 0)]) valid.push_back(a);
+    if (b.is_valid(0, 1, a)) valid.push_back(a);
   for (int a : valid) set_history(b, 1, a, {0.3, 0.3, 0.3});
-  Learner::rebuild_caches(b, 0);
+  b.rebuild_caches(0);  // the histories were edited by hand
   Learner L;
   EXPECT_FALSE(L.decide(b, 0, 1, true).explore);
   set_history(b, 1, valid[3], {0.3, 0.3, 0.5});  // one pair moving by 0.2 > sigma_th = 0.025
-  Learner::rebuild_caches(b, 0);
+  b.rebuild_caches(0);  // the histories were edited by hand
   const auto d = L.decide(b, 0, 1, true);
   EXPECT_TRUE(d.explore);
-  EXPECT_NEAR(d.sigma2, Learner::pair_variance(b, 0, 1, valid[3]), 1e-15);
+  EXPECT_NEAR(d.sigma2, b.pair_variance(0, 1, valid[3]), 1e-15);
 }
 
 TEST(Learner, BoundaryStepMovesAlongTheNormalAndStaysInRange) {
@@ -323,12 +321,11 @@ double run_trap(double corner_eps, LaneResult* out) {
   p.corner_eps = corner_eps;
   LearnerBatch b = LearnerBatch({trap_problem()}, {p}, {1});
   // Greedy table: right face (1) -> controller 1 (up-left), top face (2) -> controller 2 (down-right).
-  Q(b, 1, 0) = 1.0;
-  Q(b, 2, 1) = 1.0;
-  Q(b, 3, 3) = 1.0;
-  Q(b, 4, 3) = 1.0;
-  Q(b, 0, 3) = 1.0;
-  Learner::rebuild_caches(b, 0);
+  b.set_q(0, 1, 0, 1.0);
+  b.set_q(0, 2, 1, 1.0);
+  b.set_q(0, 3, 3, 1.0);
+  b.set_q(0, 4, 3, 1.0);
+  b.set_q(0, 0, 3, 1.0);
   b.x[b.at(0, 0)] = 0.9;  // start close to the corner
   b.x[b.at(1, 0)] = 0.8;
   AnalyticIntegrator integ;

@@ -33,8 +33,7 @@ LearnerBatch pinwheel(double last, LearnerParams p) {
   pr.controllers.inputs.row(2) = dir(280);
   pr.controllers.inputs.row(3) = dir(last);
   LearnerBatch b({pr}, {p}, {7});
-  for (int s = 1; s <= 4; ++s) b.q[b.at(s * 4 + (s - 1), 0)] = 1.0;
-  Learner::rebuild_caches(b, 0);
+  for (int s = 1; s <= 4; ++s) b.set_q(0, s, s - 1, 1.0);
   // The cycle's codes (beta * k + xi), as the convergence check leaves them.
   for (int h = 1; h <= 4; ++h) b.cycle_ring[b.at(h, 0)] = h * 4 + (h - 1);
   b.hits[0] = 4;
@@ -80,7 +79,7 @@ ControllerSet lane_controllers(const LearnerBatch& b, int lane) {
 
 // E(beta), its bitsets, the inward sets and the learner's caches equal a recomputation from the
 // lane's current normals and controllers by the set-up code (valid_controller_sets) and
-// Learner::rebuild_caches; D-bar passes the set-up validation at the current offsets.
+// LearnerBatch::rebuild_caches; D-bar passes the set-up validation at the current offsets.
 void expect_consistent(LearnerBatch& b, int lane) {
   const int eta = b.shape().eta, k = b.shape().k, words = b.shape().words();
   const BoundarySet bs = lane_boundaries(b, lane);
@@ -91,15 +90,14 @@ void expect_consistent(LearnerBatch& b, int lane) {
   for (int s = 0; s <= eta; ++s)
     for (int a = 0; a < k; ++a) {
       const bool want = v.valid(s, a);
-      ASSERT_EQ(b.valid[b.at(s * k + a, lane)] != 0, want) << "lane " << lane << " s " << s << " a " << a;
-      ASSERT_EQ(((b.valid_bits[b.at(s * words + a / 64, lane)] >> (a % 64)) & 1u) != 0, want);
+      ASSERT_EQ(b.is_valid(lane, s, a), want) << "lane " << lane << " s " << s << " a " << a;
       if (s > 0) {
         ASSERT_EQ(((b.inward_bits[b.at((s - 1) * words + a / 64, lane)] >> (a % 64)) & 1u) != 0, want);
       }
     }
   const auto vmax = b.vmax, pv = b.pair_var;
   const auto varg = b.varg, under = b.undertried;
-  Learner::rebuild_caches(b, lane);
+  b.rebuild_caches(lane);
   for (int s = 0; s <= eta; ++s) {
     EXPECT_EQ(vmax[b.at(s, lane)], b.vmax[b.at(s, lane)]);
     EXPECT_EQ(varg[b.at(s, lane)], b.varg[b.at(s, lane)]);

@@ -54,7 +54,104 @@ struct BatchShape {
   int cycle_window = 200;  // (beta, xi) codes remembered for the limit-cycle check
   int n_ode() const { return n_internal + n_external + 1; }
   int words() const { return (k + 63) / 64; }  // 64-bit words of one controller bitset
+  int states() const { return eta + 1; }       // boundary states beta = 0..eta
+  int pairs() const { return states() * k; }   // boundary-controller pairs (beta, xi)
+  int tune_params() const { return 2 * eta + k; }  // tuning ids: offset i, eta + angle i, 2 eta + controller a
+  int tune_rows() const { return std::max({1, n_internal, n_input}); }  // rows of one tuned value
   bool operator==(const BatchShape&) const = default;
+};
+
+// What a buffer holds, which decides what a save file does with it (core/src/batch_io.cpp):
+// param: per-lane problem data that never changes (saved, and a load refuses a file whose values
+//        differ: a state resumes only against the problem it was learned on);
+// state: mutable learner / continuous state, including the parameters tuning rewrites (restored);
+// stat:  statistics and convergence counters (restored);
+// cache: derived, read-mostly, rebuilt from the others (LearnerBatch::rebuild_caches; not saved).
+enum class BufferRole : std::uint8_t { param, state, stat, cache };
+
+// THE list of a batch's per-lane buffers, as MuJoCo's mjxmacro: X(name, element type, rows,
+// initial value, role, doc). `rows` is an expression of the BatchShape `s`; every buffer is
+// (rows x stride), element (item, lane) at [item * stride + lane]. It declares the members,
+// allocates them, and drives the save file and the tests that perturb every buffer.
+#define HYBRIDLEARN_BATCH_BUFFERS(X)                                                                          \
+  /* ---- continuous state (written by the integrator) ---- */                                               \
+  X(x, double, s.n_ode(), 0.0, state, "(n_ode) [x_I; x_E; r]")                                                \
+  X(t, double, 1, 0.0, state, "(1) simulated time")                                                          \
+  X(u, double, s.n_input, 0.0, state, "(m) input of the current controller")                                 \
+  X(sys_params, double, std::max(1, s.n_params), 0.0, state, "(n_params) system parameters (a robot measures them)") \
+  X(hit, std::int32_t, 1, -1, state, "(1) boundary hit by the last segment (0-based, -1 none)")              \
+  X(seg_t0, double, 1, 0.0, state, "(1) time at the segment's start")                                        \
+  X(seg_r0, double, 1, 0.0, state, "(1) reward accumulator at the segment's start")                          \
+  /* ---- the problem, per lane (tuning rewrites controllers, normals and offsets) ---- */                   \
+  X(controllers, double, s.k * s.n_input, 0.0, state, "(k*m) [xi*m + j] = u_xi(j)")                          \
+  X(normals, double, s.eta * s.n_internal, 0.0, state, "(eta*n_I) [i*n_I + j] = d_i(j)")                     \
+  X(centre, double, s.n_internal, 0.0, param, "(n_I) the point offsets are measured from")                   \
+  X(offsets, double, s.eta, 0.0, state, "(eta) h_i, learned")                                                \
+  X(offset_min, double, s.eta, 0.0, param, "(eta) lower limit of h_i")                                       \
+  X(offset_max, double, s.eta, 0.0, param, "(eta) upper limit of h_i for the per-hit step")                  \
+  X(pending_step, double, s.eta, 0.0, state, "(eta) inward boundary moves waiting for the state to leave")  \
+  X(corner_eps, double, 1, 0.0, param, "(1) absolute \"at a face\" distance")                                \
+  X(problem_id, std::uint64_t, 1, 0, param, "(1) fingerprint of the lane's problem as it was loaded")       \
+  /* ---- derived, read-mostly caches (rebuild_caches) ---- */                                               \
+  X(valid_bits, std::uint64_t, s.states() * s.words(), 0, cache, "((eta+1)*words) E(beta) as bitsets")       \
+  X(inward_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a < 0 (f_I = u only)") \
+  X(vmax, double, s.states(), 0.0, cache, "(eta+1) V(s) = max over E(s) of Q(s, .)")                          \
+  X(varg, std::int32_t, s.states(), 0, cache, "(eta+1) its argmax (lowest index on ties)")                   \
+  X(undertried, std::int32_t, s.states(), 0, cache, "(eta+1) valid pairs of s with < sigma_n^2 updates")     \
+  X(pair_var, double, s.pairs(), 0.0, cache, "((eta+1)*k) sigma^2(s, a), sigma_inf^2 while under-tried")      \
+  /* ---- the learner ---- */                                                                                \
+  X(q, double, s.pairs(), 0.0, state, "((eta+1)*k) Q(s, a); written only by set_q")                          \
+  X(q_hist, double, s.pairs() * s.window, 0.0, state, "((eta+1)*k*window) ring of recent Q(s,a) values")     \
+  X(q_count, std::int32_t, s.pairs(), 0, state, "((eta+1)*k) updates of each pair")                          \
+  X(v_hist, double, s.states() * s.window, 0.0, state, "((eta+1)*window) ring of recent V(s)")              \
+  X(v_count, std::int32_t, s.states(), 0, state, "(eta+1) updates of V(s)")                                  \
+  X(beta, std::int32_t, 1, 0, state, "(1) 0 = none yet, else boundary index + 1")                            \
+  X(xi, std::int32_t, 1, 0, state, "(1) current controller (0-based)")                                       \
+  X(rng, std::uint64_t, 4, 0, state, "(4) xoshiro256** state")                                               \
+  X(phase, LanePhase, 1, LanePhase::done, state, "(1) padding lanes stay done, never active")                \
+  X(explored, std::uint8_t, 1, 0, state, "(1) the current segment's controller was an exploration")          \
+  X(cycle_ring, std::int32_t, s.cycle_window, -1, state, "(cycle_window) last (beta, xi) codes, by hit number") \
+  X(eval_t0, double, 1, 0.0, state, "(1) time at the start of the measured evaluation")                      \
+  X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
+  /* ---- statistics / convergence ---- */                                                                   \
+  X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
+  X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \
+  X(streak, std::int64_t, 1, 0, stat, "(1) consecutive exploiting decisions")                                \
+  X(converged_at, std::int64_t, 1, -1, stat, "(1) hits before the converged streak, -1 until converged")     \
+  X(eval_hits, std::int64_t, 1, 0, stat, "(1) evaluation hits so far")                                       \
+  X(steps, std::int64_t, 1, 0, stat, "(1) integrator steps")                                                 \
+  X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \
+  X(corner_fallbacks, std::int64_t, 1, 0, stat, "(1) hits with no controller inward at every near face")
+
+// The cycle tuning's buffers (core/src/tuning.cpp; parameter ids: offset i, eta + angle i,
+// 2 eta + controller a), the same X(...) form. All of it is state or stat: a run that is saved
+// while tuning resumes exactly.
+#define HYBRIDLEARN_TUNE_BUFFERS(X)                                                                           \
+  X(period, std::int32_t, 1, 0, state, "(1) period of the converged cycle")                                  \
+  X(state, std::int32_t, 1, 0, state, "(1) TuneState")                                                       \
+  X(param, std::int32_t, 1, -1, state, "(1) parameter under trial")                                          \
+  X(cursor, std::int32_t, 1, 0, state, "(1) next parameter to try")                                          \
+  X(pend, std::int32_t, 1, -1, state, "(1) parameter whose change waits for a safe hit (-1 none)")           \
+  X(count, std::int64_t, 1, 0, state, "(1) hits since the last change was applied")                          \
+  X(wait, std::int64_t, 1, 0, state, "(1) hits the pending change has waited")                               \
+  X(t0, double, 1, 0.0, state, "(1) time at the measurement's start")                                       \
+  X(r0, double, 1, 0.0, state, "(1) reward accumulator there")                                               \
+  X(base, double, 1, 0.0, state, "(1) the base cycle rate (the last kept measurement)")                      \
+  X(saved, double, s.tune_rows(), 0.0, state, "(tune_rows) base value of the parameter under trial")         \
+  X(pend_val, double, s.tune_rows(), 0.0, state, "(tune_rows) value the pending change writes")              \
+  X(delta, double, s.tune_params(), 0.0, state, "(2 eta + k) compass step of each parameter")                \
+  X(snap, double, 2 * s.n_internal, 0.0, state, "(2 n_I) x_I one and two cycles into the measurement")       \
+  X(e1, double, 1, 0.0, state, "(1) how far x_I moved over the first measured cycle")                        \
+  X(dirty, std::int32_t, 1, 0, state, "(1) the parameter under trial differs from its base value")           \
+  X(member, std::uint8_t, s.eta + s.k, 0, state, "(eta + k) boundary i / controller eta + a is on the cycle") \
+  X(trials, std::int64_t, 1, 0, stat, "(1) parameter moves measured")                                        \
+  X(accepted, std::int64_t, 1, 0, stat, "(1) ... and kept")                                                  \
+  X(start, std::int64_t, 1, -1, stat, "(1) hit at which tuning began (-1 never)")
+
+#define HYBRIDLEARN_DECLARE_BUFFER(name, type, rows, init, role, doc) AlignedVector<type> name;
+
+struct TuneBuffers {
+  HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_DECLARE_BUFFER)
 };
 
 // Copies `rows` rows (each `stride` long) of the listed lanes of `src` into a compact block `dst`
@@ -88,70 +185,36 @@ class LearnerBatch {
   // Marks a lane failed with a reason; its finished work (result slot) is kept.
   void fail_lane(int lane, std::string reason);
 
-  // ---- continuous state (written by the integrator) ----
-  AlignedVector<double> x;            // (n_ode x stride)  [x_I; x_E; r]
-  AlignedVector<double> t;            // (1 x stride)      simulated time
-  AlignedVector<double> u;            // (m x stride)      input of the current controller
-  AlignedVector<double> sys_params;   // (n_params x stride)
-  AlignedVector<std::int32_t> hit;    // (1 x stride)      boundary hit by the last segment (0-based, -1 none)
-  AlignedVector<double> seg_t0;       // (1 x stride)      time at the segment's start
-  AlignedVector<double> seg_r0;       // (1 x stride)      reward accumulator at the segment's start
-  // ---- the problem, per lane ----
-  AlignedVector<double> controllers;  // (k*m x stride)    [xi*m + j] = u_xi(j)
-  AlignedVector<double> normals;      // (eta*n_I x stride) [i*n_I + j] = d_i(j)
-  AlignedVector<double> centre;       // (n_I x stride)
-  AlignedVector<double> offsets;      // (eta x stride)    h_i, learned
-  AlignedVector<double> offset_min;   // (eta x stride)
-  AlignedVector<double> offset_max;   // (eta x stride)
-  AlignedVector<double> pending_step; // (eta x stride)    inward boundary moves waiting for the state to leave
-  AlignedVector<std::uint8_t> valid;  // ((eta+1)*k x stride) E(beta) mask
-  // ---- derived, read-mostly caches (kept in step with the above by the learner) ----
-  AlignedVector<std::uint64_t> valid_bits;   // ((eta+1)*words x stride) E(beta) as bitsets
-  AlignedVector<std::uint64_t> inward_bits;  // (eta*words x stride) bit a of face i: d_i.u_a < 0 (f_I = u only)
-  AlignedVector<double> vmax;                // ((eta+1) x stride) V(s) = max over E(s) of Q(s, .)
-  AlignedVector<std::int32_t> varg;          // ((eta+1) x stride) its argmax (lowest index on ties)
-  AlignedVector<std::int32_t> undertried;    // ((eta+1) x stride) valid pairs of s with < sigma_n^2 updates
-  AlignedVector<double> pair_var;            // ((eta+1)*k x stride) sigma^2(s, a), sigma_inf^2 while under-tried
-  AlignedVector<double> corner_eps;   // (1 x stride)      absolute "at a face" distance
-  // ---- the learner ----
-  AlignedVector<double> q;             // ((eta+1)*k x stride)
-  AlignedVector<double> q_hist;        // ((eta+1)*k*window x stride) ring of recent Q(s,a) values
-  AlignedVector<std::int32_t> q_count; // ((eta+1)*k x stride) updates of each pair
-  AlignedVector<double> v_hist;        // ((eta+1)*window x stride) ring of recent V(s)
-  AlignedVector<std::int32_t> v_count; // ((eta+1) x stride)
-  AlignedVector<std::int32_t> beta;    // (1 x stride) 0 = none yet, else boundary index + 1
-  AlignedVector<std::int32_t> xi;      // (1 x stride) current controller (0-based)
-  AlignedVector<std::uint64_t> rng;    // (4 x stride) xoshiro256** state
-  AlignedVector<LanePhase> phase;      // (1 x stride)
-  AlignedVector<std::uint8_t> explored;// (1 x stride) the current segment's controller was an exploration
-  // ---- statistics / convergence ----
-  AlignedVector<std::int64_t> hits;          // (1 x stride) learning hits so far
-  AlignedVector<std::int64_t> explore_hits;  // (1 x stride)
-  AlignedVector<std::int64_t> streak;        // (1 x stride) consecutive exploiting decisions
-  AlignedVector<std::int64_t> converged_at;  // (1 x stride) -1 until converged
-  AlignedVector<std::int32_t> cycle_ring;    // (cycle_window x stride) last (beta, xi) codes, by hit number
-  AlignedVector<std::int64_t> eval_hits;     // (1 x stride)
-  AlignedVector<double> eval_t0, eval_r0;    // (1 x stride)
-  AlignedVector<std::int64_t> steps, rhs_evals, corner_fallbacks;  // (1 x stride) integrator/learner stats
-  // ---- cycle tuning (core/src/tuning.cpp; parameter ids: offset i, eta + angle i, 2 eta + controller a) ----
-  AlignedVector<std::int32_t> tune_period;   // (1 x stride) period of the converged cycle
-  AlignedVector<std::int32_t> tune_state;    // (1 x stride) TuneState
-  AlignedVector<std::int32_t> tune_param;    // (1 x stride) parameter under trial
-  AlignedVector<std::int32_t> tune_cursor;   // (1 x stride) next parameter to try
-  AlignedVector<std::int32_t> tune_pend;     // (1 x stride) parameter whose change waits for a safe hit (-1 none)
-  AlignedVector<std::int64_t> tune_count;    // (1 x stride) hits since the last change was applied
-  AlignedVector<std::int64_t> tune_wait;     // (1 x stride) hits the pending change has waited
-  AlignedVector<double> tune_t0, tune_r0, tune_base;  // (1 x stride) measurement start, base cycle rate
-  AlignedVector<double> tune_saved;    // (tune_rows x stride) base value of the parameter under trial
-  AlignedVector<double> tune_pend_val; // (tune_rows x stride) value the pending change writes
-  AlignedVector<double> tune_delta;    // ((2 eta + k) x stride) compass step of each parameter
-  AlignedVector<std::int64_t> tune_trials, tune_accepted;  // (1 x stride)
-  AlignedVector<double> tune_snap;           // (2 n_I x stride) x_I one and two cycles into the measurement
-  AlignedVector<double> tune_e1;             // (1 x stride) how far x_I moved over the first measured cycle
-  AlignedVector<std::int64_t> tune_start;    // (1 x stride) hit at which tuning began (-1 never)
-  AlignedVector<std::int32_t> tune_dirty;    // (1 x stride) the parameter under trial differs from its base value
-  AlignedVector<std::uint8_t> tune_member;   // ((eta + k) x stride) boundary i / controller eta + a is on the cycle
-  int tune_rows() const noexcept { return std::max({1, shape_.n_internal, shape_.n_input}); }
+  HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_DECLARE_BUFFER)
+  TuneBuffers tune;
+
+  // Calls f(name, buffer, role) for every buffer of both lists (tuning's named "tune.<name>").
+  template <class F>
+  void for_each_buffer(F&& f) { visit_buffers(*this, f); }
+  template <class F>
+  void for_each_buffer(F&& f) const { visit_buffers(*this, f); }
+
+  // ---- Q and the caches derived from it ----
+  // Writes Q(s, a) of a lane and keeps V(s) and its argmax right: the one writer of q.
+  void set_q(int lane, int s, int a, double value);
+  // A learning update of pair (s, a) to `value`: set_q, and the pair's and V(s)'s histories
+  // (q_hist, q_count, v_hist, v_count) with the caches that follow them (pair_var, undertried).
+  void learn_q(int lane, int s, int a, double value);
+  // sigma^2 of one pair (sigma_inf^2 while it has fewer than sigma_n^2 updates), and of V(s).
+  double pair_variance(int lane, int s, int a) const;
+  double value_variance(int lane, int s) const;
+  bool is_valid(int lane, int s, int a) const noexcept {
+    return (valid_bits[at(s * shape_.words() + a / 64, lane)] >> (a % 64)) & 1u;
+  }
+  // Rebuilds every cache buffer of a lane from the others: for f_I = u, E(beta) and the inward
+  // sets from the normals and controllers; then V(s), its argmax, the pair variances and the
+  // under-tried counts. (Other flows keep the E(beta) found at set-up: their normals and
+  // controllers never change.) For code that edits histories directly (tests, a resume).
+  // Returns false when some boundary has no valid controller.
+  bool rebuild_caches(int lane);
+
+  // Copies the lane's statistics into its result slot (all but greedy_rate and failure).
+  void fill_result(int lane);
 
   std::vector<LaneResult> results;  // (lanes) preallocated result slots
 
@@ -163,6 +226,24 @@ class LearnerBatch {
   std::vector<int> axis_index_;
   std::vector<double> axis_sign_;
   void load_lane(int lane, const LearningProblem& p, const ValidSets& valid_sets, std::uint64_t seed);
+  void allocate_buffers();
+  void find_axis_aligned_faces(const std::vector<LearningProblem>& problems);
+  void rescan_value(int lane, int s);
+  template <class Self, class F>
+  static void visit_buffers(Self& self, F& f) {
+#define HYBRIDLEARN_VISIT_BUFFER(name, type, rows, init, role, doc) f(#name, self.name, BufferRole::role);
+#define HYBRIDLEARN_VISIT_TUNE(name, type, rows, init, role, doc) f("tune." #name, self.tune.name, BufferRole::role);
+    HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_VISIT_BUFFER)
+    HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_VISIT_TUNE)
+#undef HYBRIDLEARN_VISIT_BUFFER
+#undef HYBRIDLEARN_VISIT_TUNE
+  }
 };
+
+// E(beta) of one face for f_I = u, the one place it is computed from a lane's buffers: sets bit a
+// (of `words` words at bits[w * bits_stride]) when controller a points into D-bar at face i,
+// d_i . u_a < 0 (condition (3)); controller a's inputs are rows a*m .. a*m + n_I - 1. Returns
+// whether any controller does.
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride);
 
 }  // namespace hybridlearn

@@ -49,15 +49,28 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
-  // sigma^2 of one pair (sigma_inf^2 while it has fewer than sigma_n^2 updates).
-  static double pair_variance(const LearnerBatch& b, int lane, int s, int a);
-  static double value_variance(const LearnerBatch& b, int lane, int s);
-  // Recomputes a lane's derived caches (V(s), argmax, pair variances, under-tried counts) from its
-  // Q table and histories; for code (tests, a resume) that edits those buffers directly.
-  static void rebuild_caches(LearnerBatch& b, int lane);
+  // sigma^2 of a pair and of V(s), the caches and Q's one writer live in LearnerBatch
+  // (pair_variance, value_variance, rebuild_caches, set_q).
 
  private:
+  // What a hit gives every phase: the lane, the boundary state it lands in, time, reward.
+  struct Hit {
+    int lane, s_next;
+    double t, r, reward;  // time, reward accumulator, the segment's reward (LearnerParams::reward)
+  };
+  // One hit of one lane, by phase (learning, tuning, evaluating).
   void process(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
+  bool segment_ok(LearnerBatch& b, int lane);
+  static Hit read_hit(const LearnerBatch& b, int lane);
+  void learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rate_stride);
+  void tuning_phase_hit(LearnerBatch& b, const Hit& h);
+  void evaluating_hit(LearnerBatch& b, const Hit& h);
+  static void update_q(LearnerBatch& b, const Hit& h);
+  static void boundary_ascent(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
+  static void apply_pending_steps(LearnerBatch& b, int lane, int hit_face);
+  static bool start_tuning_if_due(LearnerBatch& b, const Hit& h, long n);
+  static void start_evaluation(LearnerBatch& b, const Hit& h);
+  void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
   void allowed_controllers(LearnerBatch& b, int lane, int s);
   TraceSink* trace_;
@@ -67,6 +80,12 @@ class Learner final : public HitHandler {
   bool allowed_full_ = true;
   std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };
+
+// Do the lane's last `count` (beta, xi) codes, up to hit number `last`, repeat with period p?
+bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p);
+// The smallest period (<= shape().period, repeating at least twice) of the last `window` codes
+// up to hit `last`; 0 when they are not periodic. The limit-cycle check.
+int cycle_period(const LearnerBatch& b, int lane, long last, int window);
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results.
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr);

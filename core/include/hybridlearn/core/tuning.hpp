@@ -12,7 +12,8 @@
 // Invariants kept after every change: D-bar is a non-empty polytope inside the box (an LP per
 // +-axis), every boundary has a valid controller (condition (3)), the state is strictly inside
 // every boundary it is not on (a boundary change waits for a hit where that holds), and E(beta)
-// with its bitsets and the learner's caches are recomputed from the new normals / controllers.
+// with its bitsets and the learner's caches are recomputed from the new normals / controllers
+// (LearnerBatch::rebuild_caches). Its buffers are LearnerBatch::tune (HYBRIDLEARN_TUNE_BUFFERS).
 #include "hybridlearn/core/batch.hpp"
 
 namespace hybridlearn {
@@ -30,11 +31,6 @@ enum TuneState : std::int32_t {
 // Is D-bar = {x : d_i.(x - centre) <= h_i} of the lane non-empty, bounded and inside the
 // system's box? (2 n_I LPs.)
 bool dbar_inside_box(const LearnerBatch& b, int lane);
-
-// Recomputes E(beta) (valid, valid_bits) and inward_bits of a lane from its current normals and
-// controllers (f_I = u: exactly d_i.u < 0), then Learner::rebuild_caches. Returns false (and leaves
-// the sets as computed) when some boundary has no valid controller.
-bool rebuild_valid_sets(LearnerBatch& b, int lane);
 
 // The lane converged to a cycle of `period` hits: start tuning (phase becomes tuning).
 void begin_tuning(LearnerBatch& b, int lane, int period);
