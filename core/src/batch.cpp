@@ -38,6 +38,28 @@ std::uint64_t fingerprint(const LearningProblem& p) {
   return h;
 }
 
+// The dimensions every lane shares, from the first problem and the longest windows asked for.
+BatchShape batch_shape(const HybridSystem& s, const LearningProblem& first, const std::vector<LearnerParams>& params) {
+  BatchShape shape;
+  shape.n_internal = s.n_internal();
+  shape.n_external = s.n_external();
+  shape.n_input = s.n_input();
+  shape.n_params = s.n_params();
+  shape.eta = first.boundaries.size();
+  shape.k = first.controllers.size();
+  shape.window = params.front().sigma_n2;
+  int period = 0;
+  for (const auto& p : params) period = std::max(period, p.max_cycle_period ? p.max_cycle_period : 2 * shape.eta);
+  shape.period = period;
+  int window = 2;
+  for (const auto& p : params) window = std::max(window, p.converge_window);
+  // Cycle tuning checks that a measured window repeats the cycle: it needs measure + 1 cycles of codes.
+  for (const auto& p : params)
+    if (tuning_enabled(p)) window = std::max(window, (p.tune_measure_cycles + 1) * period);
+  shape.cycle_window = window;
+  return shape;
+}
+
 }  // namespace
 
 void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst) {
@@ -58,24 +80,20 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   if (!system_) throw ValidationError("learner 1", "has no system");
   lanes_ = static_cast<int>(problems.size());
   stride_ = padded_lanes(lanes_);
-  const HybridSystem& s = *system_;
-  shape_.n_internal = s.n_internal();
-  shape_.n_external = s.n_external();
-  shape_.n_input = s.n_input();
-  shape_.n_params = s.n_params();
-  shape_.eta = problems.front().boundaries.size();
-  shape_.k = problems.front().controllers.size();
-  shape_.window = params.front().sigma_n2;
-  int period = 0;
-  for (const auto& p : params) period = std::max(period, p.max_cycle_period ? p.max_cycle_period : 2 * shape_.eta);
-  shape_.period = period;
-  int window = 2;
-  for (const auto& p : params) window = std::max(window, p.converge_window);
-  // Cycle tuning checks that a measured window repeats the cycle: it needs measure + 1 cycles of codes.
-  for (const auto& p : params)
-    if (tuning_enabled(p)) window = std::max(window, (p.tune_measure_cycles + 1) * period);
-  shape_.cycle_window = window;
+  shape_ = batch_shape(*system_, problems.front(), params);
+  const std::vector<ValidSets> valid_sets = validate_lanes(problems, params);
+  allocate_buffers();
+  results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
+  for (int l = 0; l < lanes_; ++l)
+    load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
+              seeds[static_cast<std::size_t>(l)]);
+  find_axis_aligned_faces(problems);
+}
 
+// Validates each lane's parameters and problem against the batch's shape and returns its E(beta);
+// errors name "learner <i>: ...".
+std::vector<ValidSets> LearnerBatch::validate_lanes(const std::vector<LearningProblem>& problems,
+                                                    const std::vector<LearnerParams>& params) const {
   std::vector<ValidSets> valid_sets;
   valid_sets.reserve(problems.size());
   for (int l = 0; l < lanes_; ++l) {
@@ -100,13 +118,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
     if (params[static_cast<std::size_t>(l)].sigma_n2 != shape_.window)
       throw ValidationError(who + ": sigma_n2", "every learner of a batch needs the same window length");
   }
-
-  allocate_buffers();
-  results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
-  for (int l = 0; l < lanes_; ++l)
-    load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
-              seeds[static_cast<std::size_t>(l)]);
-  find_axis_aligned_faces(problems);
+  return valid_sets;
 }
 
 void LearnerBatch::allocate_buffers() {

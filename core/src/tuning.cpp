@@ -238,88 +238,70 @@ void begin_tuning(LearnerBatch& b, int lane, int period) {
   b.tune.dirty[L] = 0;
 }
 
-void tuning_hit(LearnerBatch& b, int lane) {
+namespace {
+
+// A change that finds no safe hit in 8 cycles is given up: an untried trial counts as a failure;
+// a revert that cannot land makes the current values the base (re-measured).
+void give_up_pending(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  std::int32_t& st = b.tune.state[L];
+  b.tune.pend[L] = -1;
+  b.tune.count[L] = 0;
+  if (st == tune_plus || st == tune_minus) {
+    if (b.tune.dirty[L]) {
+      set_pending_revert(b, lane);
+      st = tune_revert;
+    } else {
+      b.tune.delta[b.at(b.tune.param[L], lane)] *= 0.5;
+      next_trial(b, lane);
+    }
+  } else if (st == tune_final) {
+    st = tune_finished;
+  } else {
+    b.tune.dirty[L] = 0;
+    st = tune_base;
+  }
+}
+
+// A change is waiting for a safe hit: apply it if it is safe now, else wait (or give up).
+void pending_hit(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  std::int32_t& st = b.tune.state[L];
+  if (!try_apply(b, lane)) {
+    if (++b.tune.wait[L] > 8L * b.tune.period[L]) give_up_pending(b, lane);
+    return;
+  }
+  if (st == tune_plus || st == tune_minus) return;  // a trial landed: its measurement starts
+  if (st == tune_final) st = tune_finished;
+  else if (st == tune_revert) next_trial(b, lane);
+  if (b.tune.pend[L] >= 0) try_apply(b, lane);  // the next trial may land at once
+}
+
+// Stability: x_I at the same point of the cycle, one cycle apart, at the start and the end of
+// the measurement. An attracting cycle's distances shrink; an unstable one's grow.
+double dist_to_snap(const LearnerBatch& b, int lane, int row0) {
+  double d2 = 0.0;
+  for (int j = 0; j < b.shape().n_internal; ++j) {
+    const double d = b.x[b.at(j, lane)] - b.tune.snap[b.at(row0 + j, lane)];
+    d2 += d * d;
+  }
+  return std::sqrt(d2);
+}
+void snap(LearnerBatch& b, int lane, int row0) {
+  for (int j = 0; j < b.shape().n_internal; ++j) b.tune.snap[b.at(row0 + j, lane)] = b.x[b.at(j, lane)];
+}
+
+// A measurement ended with `rate`: the base is recorded, a trial kept, or the other sign tried,
+// or the parameter reverted with its step halved.
+void judge_trial(LearnerBatch& b, int lane, double rate, bool same_period) {
   const auto L = static_cast<std::size_t>(lane);
   const LearnerParams& P = b.params(lane);
   std::int32_t& st = b.tune.state[L];
-  if (st == tune_finished) return;
-  ++b.tune.count[L];
-  const long p = b.tune.period[L];
-  if (b.tune.pend[L] >= 0) {
-    if (!try_apply(b, lane)) {
-      // A change that finds no safe hit in 8 cycles is given up: an untried trial counts as a
-      // failure; a revert that cannot land makes the current values the base (re-measured).
-      if (++b.tune.wait[L] > 8 * p) {
-        b.tune.pend[L] = -1;
-        b.tune.count[L] = 0;
-        if (st == tune_plus || st == tune_minus) {
-          if (b.tune.dirty[L]) {
-            set_pending_revert(b, lane);
-            st = tune_revert;
-          } else {
-            b.tune.delta[b.at(b.tune.param[L], lane)] *= 0.5;
-            next_trial(b, lane);
-          }
-        } else if (st == tune_final) {
-          st = tune_finished;
-        } else {
-          b.tune.dirty[L] = 0;
-          st = tune_base;
-        }
-      }
-      return;
-    }
-    if (st != tune_plus && st != tune_minus) {
-      if (st == tune_final) st = tune_finished;
-      else if (st == tune_revert) next_trial(b, lane);
-      if (b.tune.pend[L] >= 0) try_apply(b, lane);  // the next trial may land at once
-    }
-    return;
-  }
-  if (st == tune_revert) {  // waiting with nothing pending: a step shrank; look again
-    next_trial(b, lane);
-    if (b.tune.pend[L] >= 0) try_apply(b, lane);
-    return;
-  }
-  if (st != tune_base && st != tune_plus && st != tune_minus) return;
-  const long Sh = cycle_len(b, lane, P.tune_settle_cycles), M = cycle_len(b, lane, P.tune_measure_cycles);
-  const double t = b.t[L], r = b.x[b.at(b.system().reward_row(), lane)];
-  const int nI = b.shape().n_internal;
-  const long c = b.tune.count[L];
-  if (c == Sh) {
-    b.tune.t0[L] = t;
-    b.tune.r0[L] = r;
-  }
-  // Stability: x_I at the same point of the cycle, one cycle apart, at the start and the end of
-  // the measurement. An attracting cycle's distances shrink; an unstable one's grow.
-  auto dist_to_snap = [&](int row0) {
-    double d2 = 0.0;
-    for (int j = 0; j < nI; ++j) {
-      const double d = b.x[b.at(j, lane)] - b.tune.snap[b.at(row0 + j, lane)];
-      d2 += d * d;
-    }
-    return std::sqrt(d2);
-  };
-  auto snap = [&](int row0) {
-    for (int j = 0; j < nI; ++j) b.tune.snap[b.at(row0 + j, lane)] = b.x[b.at(j, lane)];
-  };
-  if (c == Sh) snap(0);
-  if (c == Sh + p) {
-    b.tune.e1[L] = dist_to_snap(0);
-    snap(0);
-  }
-  if (c == Sh + M - p) snap(nI);
-  if (c < Sh + M) return;
-  const double rate = (r - b.tune.r0[L]) / (t - b.tune.t0[L]);
-  const double width = (b.system().upper() - b.system().lower()).maxCoeff();
-  const double e2 = dist_to_snap(nI);
-  const bool stable = e2 < 1e-9 * width || e2 <= P.tune_contraction * b.tune.e1[L];
-  const bool same_period = periodic_window(b, lane, M) && stable;
+  const int id = b.tune.param[L];
   if (st == tune_base) {
     b.tune.base[L] = rate;
     next_trial(b, lane);
   } else if (same_period && rate > b.tune.base[L] + 1e-12) {  // kept
-    const int id = b.tune.param[L];
     b.tune.base[L] = rate;
     b.tune.dirty[L] = 0;
     ++b.tune.accepted[L];
@@ -329,7 +311,6 @@ void tuning_hit(LearnerBatch& b, int lane) {
     b.tune.cursor[L] = (id + 1) % n_params(b);
     next_trial(b, lane);
   } else {
-    const int id = b.tune.param[L];
     double vals[8];
     if (st == tune_plus && propose(b, lane, id, -1.0, vals) && feasible(b, lane, id, vals)) {
       st = tune_minus;
@@ -343,6 +324,47 @@ void tuning_hit(LearnerBatch& b, int lane) {
     }
   }
   if (b.tune.pend[L] >= 0) try_apply(b, lane);
+}
+
+// Settle, then measure the rate over whole cycles, snapshotting x_I for the stability test.
+void measurement_hit(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const LearnerParams& P = b.params(lane);
+  const long p = b.tune.period[L], c = b.tune.count[L];
+  const long Sh = cycle_len(b, lane, P.tune_settle_cycles), M = cycle_len(b, lane, P.tune_measure_cycles);
+  const double t = b.t[L], r = b.x[b.at(b.system().reward_row(), lane)];
+  const int nI = b.shape().n_internal;
+  if (c == Sh) {
+    b.tune.t0[L] = t;
+    b.tune.r0[L] = r;
+    snap(b, lane, 0);
+  }
+  if (c == Sh + p) {
+    b.tune.e1[L] = dist_to_snap(b, lane, 0);
+    snap(b, lane, 0);
+  }
+  if (c == Sh + M - p) snap(b, lane, nI);
+  if (c < Sh + M) return;
+  const double width = (b.system().upper() - b.system().lower()).maxCoeff();
+  const double e2 = dist_to_snap(b, lane, nI);
+  const bool stable = e2 < 1e-9 * width || e2 <= P.tune_contraction * b.tune.e1[L];
+  judge_trial(b, lane, (r - b.tune.r0[L]) / (t - b.tune.t0[L]), periodic_window(b, lane, M) && stable);
+}
+
+}  // namespace
+
+void tuning_hit(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const std::int32_t st = b.tune.state[L];
+  if (st == tune_finished) return;
+  ++b.tune.count[L];
+  if (b.tune.pend[L] >= 0) return pending_hit(b, lane);
+  if (st == tune_revert) {  // waiting with nothing pending: a step shrank; look again
+    next_trial(b, lane);
+    if (b.tune.pend[L] >= 0) try_apply(b, lane);
+    return;
+  }
+  if (st == tune_base || st == tune_plus || st == tune_minus) measurement_hit(b, lane);
 }
 
 bool tuning_finish(LearnerBatch& b, int lane) {

@@ -231,7 +231,9 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
   loaded.for_each_buffer([&](const char* name, const auto&, BufferRole role) {
     if (role == BufferRole::cache) return;
     EXPECT_EQ(got.at(name), want.at(name)) << name << " was not restored";
-    if (role != BufferRole::param) EXPECT_NE(got.at(name), fresh.at(name)) << name << " was not changed";
+    if (role != BufferRole::param) {
+      EXPECT_NE(got.at(name), fresh.at(name)) << name << " was not changed";
+    }
     ++checked;
   });
   EXPECT_EQ(checked, static_cast<int>(want.size()));

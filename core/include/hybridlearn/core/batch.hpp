@@ -2,11 +2,11 @@
 // LearnerBatch: all mutable state of B independent learners ("lanes") of one system shape, stored
 // structure-of-arrays (MuJoCo's mjData, Drake's Context). Every per-lane quantity is a set of rows
 // of `stride` values (stride = B padded to kLanePad), lanes contiguous and each row 64-byte
-// aligned: element (item, lane) of a buffer lives at [item * stride + lane]. The dimensions of
-// each buffer are given beside it as (items x stride).
+// aligned: element (item, lane) of a buffer lives at [item * stride + lane]. Every buffer is
+// listed once, with its rows (items), role and meaning, in HYBRIDLEARN_BATCH_BUFFERS below.
 //
 // Data flows one way: LearningProblem (constant) -> load_lane() -> integrator (writes x, t, hit)
-// -> Learner::on_hits (writes Q, boundaries, next controller) -> results().
+// -> Learner::on_hits (writes Q through set_q / learn_q, boundaries, next controller) -> results.
 #include <algorithm>
 #include <cstdint>
 #include <memory>
@@ -226,6 +226,8 @@ class LearnerBatch {
   std::vector<int> axis_index_;
   std::vector<double> axis_sign_;
   void load_lane(int lane, const LearningProblem& p, const ValidSets& valid_sets, std::uint64_t seed);
+  std::vector<ValidSets> validate_lanes(const std::vector<LearningProblem>& problems,
+                                       const std::vector<LearnerParams>& params) const;
   void allocate_buffers();
   void find_axis_aligned_faces(const std::vector<LearningProblem>& problems);
   void rescan_value(int lane, int s);
