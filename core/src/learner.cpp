@@ -38,90 +38,85 @@ std::string fmt(double v) {
 // traps: a segment then lasts at least corner_eps / |d . f|, so time cannot stall). Result:
 // allowed_bits_ (a bitset over controllers); allowed_full_ when it is all of E(s).
 void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
-  const BatchShape& sh = b.shape();
-  const int k = sh.k, nI = sh.n_internal, eta = sh.eta, words = sh.words();
-  const std::size_t S = static_cast<std::size_t>(b.stride());
+  const int eta = b.shape().eta, words = b.shape().words();
   near_faces_.clear();
   guards_.resize(static_cast<std::size_t>(eta));
-  std::vector<double>& g = guards_;
-  lane_guards(b, lane, &b.x[b.at(0, lane)], S, g.data());
+  lane_guards(b, lane, &b.x[b.at(0, lane)], static_cast<std::size_t>(b.stride()), guards_.data());
   const double eps = b.corner_eps[static_cast<std::size_t>(lane)];
-  const double touch = 1e-9 * eps + 1e-12;  // a guard this close to 0 means the state is on the face
   for (int i = 0; i < eta; ++i)
-    if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
+    if (i == s - 1 || guards_[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
   allowed_bits_.resize(static_cast<std::size_t>(words));
   for (int w = 0; w < words; ++w) allowed_bits_[static_cast<std::size_t>(w)] = b.valid_bits[b.at(s * words + w, lane)];
   allowed_full_ = true;
   const bool corner = near_faces_.size() > (s > 0 ? 1u : 0u);
   if (!corner) return;
   allowed_full_ = false;
-  if (b.system().internal_rate_is_input()) {
-    // E(s) AND "inward at face j" for every other face the state is near: a few word ANDs.
+  if (b.system().internal_rate_is_input() && corner_by_bitsets(b, lane, s)) return;
+  corner_by_rates(b, lane, s);
+}
+
+namespace {
+// A guard this close to 0 means the state is on the face.
+double touch_distance(const LearnerBatch& b, int lane) { return 1e-9 * b.corner_eps[static_cast<std::size_t>(lane)] + 1e-12; }
+}  // namespace
+
+// f_I = u: E(s) AND "inward at face j" for every other face the state is near, a few word ANDs;
+// else the same for the faces it touches. Returns false when neither leaves a controller.
+bool Learner::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
+  const int words = b.shape().words();
+  const double touch = touch_distance(b, lane);
+  for (bool touched_only : {false, true}) {
     std::uint64_t any = 0;
-    for (int w = 0; w < words; ++w) {
-      std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)];
-      for (int i : near_faces_)
-        if (i != s - 1) m &= b.inward_bits[b.at(i * words + w, lane)];
-      allowed_bits_[static_cast<std::size_t>(w)] = m;
-      any |= m;
-    }
-    if (any) return;
-    // Tier 2 with bitsets (see below): inward at every face the state touches.
-    any = 0;
     for (int w = 0; w < words; ++w) {
       std::uint64_t m = b.valid_bits[b.at(s * words + w, lane)];
       for (int i : near_faces_)
-        if (i != s - 1 && g[static_cast<std::size_t>(i)] >= -touch) m &= b.inward_bits[b.at(i * words + w, lane)];
+        if (i != s - 1 && (!touched_only || guards_[static_cast<std::size_t>(i)] >= -touch))
+          m &= b.inward_bits[b.at(i * words + w, lane)];
       allowed_bits_[static_cast<std::size_t>(w)] = m;
       any |= m;
     }
-    if (any) {
-      // Of those, keep the ones whose flight to the next crossing is at least half the longest
-      // any of them has (x_I moves linearly, so the time is exact): the fallback may not point
-      // inward at every near face, but it must not make a vanishing segment.
-      ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-      const int m = sh.n_input;
-      double longest = 0.0;
-      auto flight = [&](int a) { return first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], S).tau; };
-      std::vector<double>& times = gather_p_;
-      times.assign(static_cast<std::size_t>(k), 0.0);
-      for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-        times[static_cast<std::size_t>(a)] = flight(a);
-        longest = std::max(longest, times[static_cast<std::size_t>(a)]);
-      });
-      for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-        if (!(times[static_cast<std::size_t>(a)] >= 0.5 * longest))
-          allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
-      });
-      return;
-    }
+    if (!any) continue;
+    if (touched_only) keep_long_flights(b, lane);
+    return true;
   }
-  // General flows, or no controller inward at every near face: evaluate the candidates' internal
-  // rates at the current state.
+  return false;
+}
+
+// The touched-faces fallback (counted): of its controllers keep those whose flight to the next
+// crossing is at least half the longest any of them has (x_I moves linearly, so the time is
+// exact): the fallback may not point inward at every near face, but it must not make a vanishing
+// segment.
+void Learner::keep_long_flights(LearnerBatch& b, int lane) {
+  ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+  const int m = b.shape().n_input, k = b.shape().k, words = b.shape().words();
+  const std::size_t S = static_cast<std::size_t>(b.stride());
+  double longest = 0.0;
+  std::vector<double>& times = gather_p_;
+  times.assign(static_cast<std::size_t>(k), 0.0);
+  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
+    times[static_cast<std::size_t>(a)] = first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], S).tau;
+    longest = std::max(longest, times[static_cast<std::size_t>(a)]);
+  });
+  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
+    if (!(times[static_cast<std::size_t>(a)] >= 0.5 * longest))
+      allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
+  });
+}
+
+// General flows, or no controller inward at every near face: the candidates' internal rates at
+// the current state decide.
+void Learner::corner_by_rates(LearnerBatch& b, int lane, int s) {
+  const BatchShape& sh = b.shape();
+  const int nI = sh.n_internal, words = sh.words();
   std::vector<int> cand;
-  for_each_bit(&b.valid_bits[b.at(s * words, lane)], S, words, [&](int a) { cand.push_back(a); });
+  for_each_bit(&b.valid_bits[b.at(s * words, lane)], static_cast<std::size_t>(b.stride()), words,
+               [&](int a) { cand.push_back(a); });
   const int nc = static_cast<int>(cand.size());
-  const int m = sh.n_input, no = sh.n_ode();
-  gather_dx_.assign(static_cast<std::size_t>(no) * nc, 0.0);
-  if (b.system().internal_rate_is_input()) {
-    for (int c = 0; c < nc; ++c)
-      for (int j = 0; j < nI; ++j)
-        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
-  } else {
-    gather_x_.resize(static_cast<std::size_t>(no) * nc);
-    gather_u_.resize(static_cast<std::size_t>(m) * nc);
-    gather_p_.assign(static_cast<std::size_t>(std::max(1, sh.n_params)) * nc, 0.0);
-    for (int c = 0; c < nc; ++c) {
-      for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nc + c] = b.x[b.at(j, lane)];
-      for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
-      for (int j = 0; j < sh.n_params; ++j) gather_p_[static_cast<std::size_t>(j) * nc + c] = b.sys_params[b.at(j, lane)];
-    }
-    b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr,
-                    gather_dx_.data());
-  }
+  candidate_rates(b, lane, cand);
   // Tier 1: inward at every face within corner_eps. Tier 2 (a counted fallback): inward at every
   // face the state actually touches (guard within rounding of 0), so the segment cannot have zero
   // length. Tier 3: the controller that points most inward at the worst touched face.
+  const double touch = touch_distance(b, lane);
   std::vector<int> tier1, tier2;
   int best = -1;
   double best_margin = -std::numeric_limits<double>::infinity();
@@ -133,7 +128,7 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       for (int j = 0; j < nI; ++j)
         dg += b.normals[b.at(i * nI + j, lane)] * gather_dx_[static_cast<std::size_t>(j) * nc + c];
       margin = std::min(margin, -dg);
-      if (i == s - 1 || g[static_cast<std::size_t>(i)] >= -touch) touch_margin = std::min(touch_margin, -dg);
+      if (i == s - 1 || guards_[static_cast<std::size_t>(i)] >= -touch) touch_margin = std::min(touch_margin, -dg);
     }
     if (margin > 0.0) tier1.push_back(cand[c]);
     if (touch_margin > 0.0) tier2.push_back(cand[c]);
@@ -142,18 +137,33 @@ void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
       best = cand[c];
     }
   }
-  const std::vector<int>* pick = &tier1;
-  if (tier1.empty()) {
-    ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-    if (!tier2.empty()) pick = &tier2;
-    else {
-      tier2.assign(1, best);
-      pick = &tier2;
-    }
-  }
+  if (tier1.empty()) ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
+  if (tier1.empty() && tier2.empty()) tier2.assign(1, best);
   std::fill(allowed_bits_.begin(), allowed_bits_.end(), 0);
-  for (int a : *pick)
+  for (int a : tier1.empty() ? tier2 : tier1)
     if (a >= 0) allowed_bits_[static_cast<std::size_t>(a / 64)] |= std::uint64_t{1} << (a % 64);
+}
+
+// dx/dt of each candidate controller at the lane's state, into gather_dx_ (n_ode x candidates).
+void Learner::candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand) {
+  const BatchShape& sh = b.shape();
+  const int nc = static_cast<int>(cand.size()), nI = sh.n_internal, m = sh.n_input, no = sh.n_ode();
+  gather_dx_.assign(static_cast<std::size_t>(no) * nc, 0.0);
+  if (b.system().internal_rate_is_input()) {
+    for (int c = 0; c < nc; ++c)
+      for (int j = 0; j < nI; ++j)
+        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+    return;
+  }
+  gather_x_.resize(static_cast<std::size_t>(no) * nc);
+  gather_u_.resize(static_cast<std::size_t>(m) * nc);
+  gather_p_.assign(static_cast<std::size_t>(std::max(1, sh.n_params)) * nc, 0.0);
+  for (int c = 0; c < nc; ++c) {
+    for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nc + c] = b.x[b.at(j, lane)];
+    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+    for (int j = 0; j < sh.n_params; ++j) gather_p_[static_cast<std::size_t>(j) * nc + c] = b.sys_params[b.at(j, lane)];
+  }
+  b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr, gather_dx_.data());
 }
 
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {

@@ -49,8 +49,7 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
-  // sigma^2 of a pair and of V(s), the caches and Q's one writer live in LearnerBatch
-  // (pair_variance, value_variance, rebuild_caches, set_q).
+  // (The pair and value variances, the caches and Q's one writer, set_q, are LearnerBatch's.)
 
  private:
   // What a hit gives every phase: the lane, the boundary state it lands in, time, reward.
@@ -73,6 +72,10 @@ class Learner final : public HitHandler {
   void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
   void allowed_controllers(LearnerBatch& b, int lane, int s);
+  bool corner_by_bitsets(LearnerBatch& b, int lane, int s);
+  void keep_long_flights(LearnerBatch& b, int lane);
+  void corner_by_rates(LearnerBatch& b, int lane, int s);
+  void candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand);
   TraceSink* trace_;
   // scratch, reused across calls
   std::vector<int> near_faces_;
