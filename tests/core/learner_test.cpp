@@ -347,3 +347,26 @@ TEST(Learner, CornerRuleBreaksZenoTraps) {
 }
 
 }  // namespace hybridlearn
+
+namespace hybridlearn {
+
+// The one limit-cycle check: the smallest period with which the last `window` codes repeat, at
+// least twice inside the window, wherever the ring wraps.
+TEST(Learner, CyclePeriodFindsTheSmallestRepeatingPeriod) {
+  LearnerBatch b = testing::brockett_batch(1, 4, 32);
+  const int R = b.shape().cycle_window;
+  const int pattern[] = {7, 40, 73, 106};  // period 4 (8 repeats too: the smallest counts)
+  const long last = 3L * R + 17;                  // the ring has wrapped several times
+  for (long t = last - R + 1; t <= last; ++t) b.cycle_ring[b.at(static_cast<int>(t % R), 0)] = pattern[t % 4];
+  EXPECT_EQ(cycle_period(b, 0, last, 200), 4);
+  EXPECT_TRUE(cycle_repeats(b, 0, last, 196, 4));
+  EXPECT_TRUE(cycle_repeats(b, 0, last, 192, 8));
+  EXPECT_FALSE(cycle_repeats(b, 0, last, 196, 3));
+  EXPECT_EQ(cycle_period(b, 0, last, 7), 0);  // a period must fit twice in the window
+  b.cycle_ring[b.at(static_cast<int>((last - 150) % R), 0)] = 3;  // one decision off the cycle
+  EXPECT_EQ(cycle_period(b, 0, last, 200), 0);
+  EXPECT_EQ(cycle_period(b, 0, last, 140), 4);  // ... older than a shorter window
+  EXPECT_FALSE(cycle_repeats(b, 0, 2, 4, 1));  // codes before hit 0 do not exist
+}
+
+}  // namespace hybridlearn
