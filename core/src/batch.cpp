@@ -219,14 +219,18 @@ void LearnerBatch::fail_lane(int lane, std::string reason) {
 
 // ---- Q and its caches ----
 
+// V(s) and its argmax (lowest index on ties) from Q, over the bits of E(s).
 void LearnerBatch::rescan_value(int lane, int s) {
-  const int k = shape_.k;
+  const int k = shape_.k, words = shape_.words();
   double best = -std::numeric_limits<double>::infinity();
   int arg = -1;
-  for (int a = 0; a < k; ++a)
-    if (is_valid(lane, s, a) && q[at(s * k + a, lane)] > best) {
-      best = q[at(s * k + a, lane)];
-      arg = a;
+  for (int w = 0; w < words; ++w)
+    for (std::uint64_t bits = valid_bits[at(s * words + w, lane)]; bits; bits &= bits - 1) {
+      const int a = w * 64 + __builtin_ctzll(bits);
+      if (q[at(s * k + a, lane)] > best) {
+        best = q[at(s * k + a, lane)];
+        arg = a;
+      }
     }
   vmax[at(s, lane)] = best;
   varg[at(s, lane)] = arg;
