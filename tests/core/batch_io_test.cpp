@@ -213,8 +213,9 @@ TEST(BatchIo, OlderVersionIsRefusedNamingTheFileAndTheVersions) {
   std::remove(path.c_str());
 }
 
-// Every state and stat buffer of the table is saved and restored: each is changed, saved, and
-// found changed in a fresh batch after the load. A changed param buffer refuses the file by name.
+// Every state and stat buffer of the table, and every saved field of a result slot, is saved and
+// restored: each is changed, saved, and found changed in a fresh batch after the load. A changed
+// param buffer refuses the file by name.
 TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
   LearnerBatch changed = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
   const auto fresh = buffer_bytes(changed);
@@ -222,10 +223,29 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
   changed.for_each_buffer([&](const char*, auto& v, BufferRole role) {
     if (role == BufferRole::state || role == BufferRole::stat) perturb(v), ++restored;
   });
+  LaneResult& slot = changed.results[1];
+  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, true, 1.5, "lost"};
   std::stringstream file;
   save_batch_state(changed, file);
   LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
   load_batch_state(loaded, file, "state");
+  const LaneResult& back = loaded.results[1];
+  EXPECT_EQ(back.seed, 77u);
+  EXPECT_TRUE(back.converged && back.failed);
+  EXPECT_EQ(back.iterations, 12);
+  EXPECT_EQ(back.learning_hits, 3400);
+  EXPECT_EQ(back.explore_hits, 56);
+  EXPECT_EQ(back.greedy_rate, 0.8125);
+  EXPECT_EQ(back.sim_time, 99.5);
+  EXPECT_EQ(back.integrator_steps, 4000);
+  EXPECT_EQ(back.rhs_evals, 9000);
+  EXPECT_EQ(back.corner_fallbacks, 3);
+  EXPECT_EQ(back.tune_trials, 14);
+  EXPECT_EQ(back.tune_accepted, 6);
+  EXPECT_EQ(back.tune_rate, 0.9375);
+  EXPECT_EQ(back.tune_start, 1200);
+  EXPECT_EQ(back.failure, "lost");
+  EXPECT_EQ(loaded.results[0].seed, changed.results[0].seed);
   const auto want = buffer_bytes(changed), got = buffer_bytes(loaded);
   int checked = 0;
   loaded.for_each_buffer([&](const char* name, const auto&, BufferRole role) {

@@ -41,8 +41,8 @@ struct LaneResult {
   double tune_rate = 0.0;      // the last kept cycle rate the tuning measured (0: no tuning)
   long tune_start = -1;        // learning hit at which tuning began (-1: never)
   bool failed = false;
-  bool finished = false;
-  double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)       // set by train_parallel when the learner ran (false: cancelled before it started)
+  bool finished = false;       // set by train_parallel when the learner ran (false: cancelled before it started)
+  double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)
   std::string failure;         // why the lane failed (empty when it did not)
 };
 
