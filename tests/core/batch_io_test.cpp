@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -59,16 +60,21 @@ void perturb(AlignedVector<T>& v) {
   }
 }
 
+// Every field a save file keeps, doubles bit for bit.
 void expect_same_results(const LaneResult& a, const LaneResult& b, const std::string& what) {
-  EXPECT_FALSE(b.failed) << b.failure;
-  EXPECT_EQ(a.iterations, b.iterations) << what;
-  EXPECT_EQ(a.learning_hits, b.learning_hits) << what;
-  EXPECT_EQ(a.tune_trials, b.tune_trials) << what;
-  EXPECT_EQ(a.tune_accepted, b.tune_accepted) << what;
-  EXPECT_EQ(a.tune_start, b.tune_start) << what;
-  EXPECT_EQ(std::memcmp(&a.tune_rate, &b.tune_rate, sizeof(double)), 0) << what;
-  EXPECT_EQ(std::memcmp(&a.greedy_rate, &b.greedy_rate, sizeof(double)), 0) << a.greedy_rate << " vs " << b.greedy_rate;
-  EXPECT_EQ(std::memcmp(&a.sim_time, &b.sim_time, sizeof(double)), 0) << what;
+  auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+  EXPECT_EQ(a.seed, b.seed) << what;
+  EXPECT_EQ(a.converged, b.converged) << what;
+  EXPECT_EQ(a.failed, b.failed) << what;
+  EXPECT_EQ(a.failure, b.failure) << what;
+  const long ints_a[] = {a.iterations, a.learning_hits, a.explore_hits, a.integrator_steps, a.rhs_evals,
+                         a.corner_fallbacks, a.tune_trials, a.tune_accepted, a.tune_start};
+  const long ints_b[] = {b.iterations, b.learning_hits, b.explore_hits, b.integrator_steps, b.rhs_evals,
+                         b.corner_fallbacks, b.tune_trials, b.tune_accepted, b.tune_start};
+  for (std::size_t i = 0; i < std::size(ints_a); ++i) EXPECT_EQ(ints_a[i], ints_b[i]) << what << ", count " << i;
+  EXPECT_TRUE(same_bits(a.greedy_rate, b.greedy_rate)) << what << ": " << a.greedy_rate << " vs " << b.greedy_rate;
+  EXPECT_TRUE(same_bits(a.sim_time, b.sim_time)) << what;
+  EXPECT_TRUE(same_bits(a.tune_rate, b.tune_rate)) << what;
 }
 
 template <class T>
@@ -182,6 +188,7 @@ TEST(BatchIo, SaveLoadInTheMiddleOfTuningContinuesBitIdentically) {
     integ.run(resumed, l2);
     long accepted = 0;
     for (int l = 0; l < 4; ++l) {
+      EXPECT_FALSE(resumed.results[static_cast<std::size_t>(l)].failed) << resumed.results[static_cast<std::size_t>(l)].failure;
       expect_same_results(whole.results[static_cast<std::size_t>(l)], resumed.results[static_cast<std::size_t>(l)],
                           "trials " + std::to_string(trials) + " lane " + std::to_string(l));
       accepted += resumed.results[static_cast<std::size_t>(l)].tune_accepted;
@@ -229,22 +236,7 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
   save_batch_state(changed, file);
   LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
   load_batch_state(loaded, file, "state");
-  const LaneResult& back = loaded.results[1];
-  EXPECT_EQ(back.seed, 77u);
-  EXPECT_TRUE(back.converged && back.failed);
-  EXPECT_EQ(back.iterations, 12);
-  EXPECT_EQ(back.learning_hits, 3400);
-  EXPECT_EQ(back.explore_hits, 56);
-  EXPECT_EQ(back.greedy_rate, 0.8125);
-  EXPECT_EQ(back.sim_time, 99.5);
-  EXPECT_EQ(back.integrator_steps, 4000);
-  EXPECT_EQ(back.rhs_evals, 9000);
-  EXPECT_EQ(back.corner_fallbacks, 3);
-  EXPECT_EQ(back.tune_trials, 14);
-  EXPECT_EQ(back.tune_accepted, 6);
-  EXPECT_EQ(back.tune_rate, 0.9375);
-  EXPECT_EQ(back.tune_start, 1200);
-  EXPECT_EQ(back.failure, "lost");
+  expect_same_results(changed.results[1], loaded.results[1], "result slot");
   EXPECT_EQ(loaded.results[0].seed, changed.results[0].seed);
   const auto want = buffer_bytes(changed), got = buffer_bytes(loaded);
   int checked = 0;
