@@ -186,14 +186,15 @@ TEST(BatchIo, SaveLoadInTheMiddleOfTuningContinuesBitIdentically) {
     EXPECT_EQ(buffer_bytes(first, true), buffer_bytes(resumed, true)) << "the rebuilt caches equal the saved run's";
     Learner l2;
     integ.run(resumed, l2);
-    long accepted = 0;
+    long accepted = 0;  // kept moves after the cut
+    for (int l = 0; l < 4; ++l) accepted -= first.tune.accepted[static_cast<std::size_t>(l)];
     for (int l = 0; l < 4; ++l) {
       EXPECT_FALSE(resumed.results[static_cast<std::size_t>(l)].failed) << resumed.results[static_cast<std::size_t>(l)].failure;
       expect_same_results(whole.results[static_cast<std::size_t>(l)], resumed.results[static_cast<std::size_t>(l)],
                           "trials " + std::to_string(trials) + " lane " + std::to_string(l));
       accepted += resumed.results[static_cast<std::size_t>(l)].tune_accepted;
     }
-    EXPECT_GT(accepted, 0);  // the tuning changed parameters after the resume point too
+    EXPECT_GT(accepted, 0) << "the tuning changed parameters after the resume point too";
     EXPECT_EQ(buffer_bytes(whole, true), buffer_bytes(resumed, true));  // normals, controllers, tune.* ...
   }
 }
