@@ -77,7 +77,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   if (params.size() != problems.size() || seeds.size() != problems.size())
     throw ValidationError("batch", "problems, params and seeds must have one entry per learner");
   system_ = problems.front().system;
-  if (!system_) throw ValidationError("learner 1", "has no system");
+  if (!system_) throw LearnerError(0, "", "has no system");
   lanes_ = static_cast<int>(problems.size());
   stride_ = padded_lanes(lanes_);
   shape_ = batch_shape(*system_, problems.front(), params);
@@ -97,26 +97,19 @@ std::vector<ValidSets> LearnerBatch::validate_lanes(const std::vector<LearningPr
   std::vector<ValidSets> valid_sets;
   valid_sets.reserve(problems.size());
   for (int l = 0; l < lanes_; ++l) {
-    const std::string who = "learner " + std::to_string(l + 1);
-    try {
-      validate_params(params[static_cast<std::size_t>(l)]);
-      if (problems[static_cast<std::size_t>(l)].system != system_)
-        throw ValidationError("system", "every learner of a batch must share one system object");
-      valid_sets.push_back(validate_problem(problems[static_cast<std::size_t>(l)]));
-    } catch (const ValidationError& e) {
-      throw ValidationError(who + ": " + e.culprit(), e.reason());
-    }
     const auto& p = problems[static_cast<std::size_t>(l)];
-    if (p.boundaries.size() != shape_.eta || p.controllers.size() != shape_.k)
-      throw ValidationError(who, "every learner of a batch needs the same eta and k");
     const LearnerParams& lp = params[static_cast<std::size_t>(l)];
-    if ((lp.learn_orientation || lp.learn_controllers) &&
-        !(system_->internal_rate_is_input() && shape_.n_internal == 2 && shape_.n_input == 2))
-      throw ValidationError(who + ": " + (lp.learn_orientation ? "learn_orientation" : "learn_controllers"),
-                            "needs a planar x_I with f_I = u (n_I = m = 2), as Brockett's system; system '" +
-                                std::string(system_->name()) + "' is not");
-    if (params[static_cast<std::size_t>(l)].sigma_n2 != shape_.window)
-      throw ValidationError(who + ": sigma_n2", "every learner of a batch needs the same window length");
+    try {
+      validate_params(lp);
+      if (p.system != system_) throw ValidationError("system", "every learner of a batch must share one system object");
+      valid_sets.push_back(validate_problem(p));
+      check_params_fit(*system_, lp);
+    } catch (const ValidationError& e) {
+      throw LearnerError(l, e.culprit(), e.reason());
+    }
+    if (p.boundaries.size() != shape_.eta || p.controllers.size() != shape_.k)
+      throw LearnerError(l, "", "every learner of a batch needs the same eta and k");
+    if (lp.sigma_n2 != shape_.window) throw LearnerError(l, "sigma_n2", "every learner of a batch needs the same window length");
   }
   return valid_sets;
 }

@@ -94,15 +94,8 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     LearnerBatch batch = [&] {
       try {
         return LearnerBatch(probs, params, seeds);
-      } catch (const ValidationError& e) {
-        // Name the learner by its index in the whole run, not in the chunk.
-        std::string culprit = e.culprit();
-        if (culprit.rfind("learner ", 0) == 0) {
-          const auto colon = culprit.find(':');
-          const int local = std::stoi(culprit.substr(8, colon - 8));
-          culprit = "learner " + std::to_string(lo + local) + culprit.substr(colon);
-        }
-        throw ValidationError(culprit, e.reason());
+      } catch (const LearnerError& e) {
+        throw LearnerError(lo + e.index(), e.key(), e.reason());  // its index in the whole run, not the chunk's
       }
     }();
     auto& integ = integrators.local();

@@ -100,16 +100,17 @@ class Parser {
     }
   }
 
+  struct Axis {
+    std::string name;
+    int line, column;
+    std::vector<Settings> values;  // each: the key paths it sets
+    std::vector<std::pair<std::pair<int, int>, std::string>> paths;  // (line, column) -> key path, as written
+  };
+
   SweepConfig parse(const toml::table& root) {
     SweepConfig c;
     c.file = file_;
     Settings base;
-    struct Axis {
-      std::string name;
-      int line, column;
-      std::vector<Settings> values;  // each: the key paths it sets
-      std::vector<std::pair<std::pair<int, int>, std::string>> paths;  // (line, column) -> key path, as written
-    };
     std::vector<Axis> axes;
     for (auto&& [k, v] : root) {
       const std::string key(k.str());
@@ -118,49 +119,9 @@ class Parser {
         const std::vector<KeySpec> learner = learner_key_specs();
         section(v, key, key == "learner" ? &learner : key == "integrator" ? &integrator_keys() : nullptr, base);
       } else if (key == "output") {
-        const toml::table* t = v.as_table();
-        if (!t) fail(line, key, "expected a table [output], got " + type_name(v));
-        for (auto&& [ok, ov] : *t) {
-          const std::string okey(ok.str());
-          if (okey == "wall_time") {
-            c.wall_time = std::get<bool>(scalar(ov, KeyType::boolean, "output.wall_time"));
-          } else if (okey == "traces") {
-            const toml::array* a = ov.as_array();
-            if (!a) fail(line_of(ov), "output.traces", "expected an array of learner indices, got " + type_name(ov));
-            for (const toml::node& e : *a) {
-              const auto idx = std::get<std::int64_t>(scalar(e, KeyType::integer, "output.traces"));
-              if (idx < 0 || idx > INT_MAX) fail(line_of(e), "output.traces", "learner index must be >= 0");
-              c.traces.push_back(static_cast<int>(idx));
-            }
-          } else {
-            fail(line_of(ov), "output." + okey, "unknown key (expected one of traces, wall_time)");
-          }
-        }
+        output(v, c);
       } else if (key == "grid") {
-        const toml::table* t = v.as_table();
-        if (!t) fail(line, key, "expected a table [grid], got " + type_name(v));
-        for (auto&& [gk, gv] : *t) {
-          Axis axis{std::string(gk.str()), line_of(gv), static_cast<int>(gk.source().begin.column), {}, {}};
-          const toml::array* a = gv.as_array();
-          if (!a || a->empty())
-            fail(axis.line, "grid." + axis.name, "expected a non-empty array of values or of inline tables");
-          for (const toml::node& e : *a) {
-            Settings s;
-            if (const toml::table* et = e.as_table()) {
-              if (et->empty()) fail(line_of(e), "grid." + axis.name, "empty table in a grid axis");
-              for (auto&& [ek, ev] : *et) {
-                const std::string path(ek.str());
-                s[path] = Setting{scalar(ev, kind_of_path(path, line_of(ev)), path), line_of(ev)};
-                axis.paths.push_back({{line_of(ev), static_cast<int>(ek.source().begin.column)}, path});
-              }
-            } else {
-              s[axis.name] = Setting{scalar(e, kind_of_path(axis.name, line_of(e)), axis.name), line_of(e)};
-              axis.paths.push_back({{axis.line, axis.column}, axis.name});
-            }
-            axis.values.push_back(std::move(s));
-          }
-          axes.push_back(std::move(axis));
-        }
+        grid(v, axes);
       } else if (const KeySpec* spec = find_key(sweep_root_keys(), key)) {
         root_key(*spec, scalar(v, spec->type, key), line, c);
       } else if (v.is_table()) {
@@ -170,20 +131,81 @@ class Parser {
                             " or the tables [system], [learner], [integrator], [output], [grid])");
       }
     }
+    order_axes(axes, c);
+    expand(base, axes, c);
+    for (int t : c.traces)
+      if (t >= c.learner_count())
+        fail(0, "output.traces", "learner " + std::to_string(t) + " does not exist (the sweep has " +
+                                     std::to_string(c.learner_count()) + " learners)");
+    finish_sweep_config(c);
+    return c;
+  }
 
-    // TOML tables iterate in key order; the grid's meaning follows the file's order instead.
+ private:
+  void output(const toml::node& v, SweepConfig& c) const {
+    const toml::table* t = v.as_table();
+    if (!t) fail(line_of(v), "output", "expected a table [output], got " + type_name(v));
+    for (auto&& [ok, ov] : *t) {
+      const std::string okey(ok.str());
+      if (okey == "wall_time") {
+        c.wall_time = std::get<bool>(scalar(ov, KeyType::boolean, "output.wall_time"));
+      } else if (okey == "traces") {
+        const toml::array* a = ov.as_array();
+        if (!a) fail(line_of(ov), "output.traces", "expected an array of learner indices, got " + type_name(ov));
+        for (const toml::node& e : *a) {
+          const auto idx = std::get<std::int64_t>(scalar(e, KeyType::integer, "output.traces"));
+          if (idx < 0 || idx > INT_MAX) fail(line_of(e), "output.traces", "learner index must be >= 0");
+          c.traces.push_back(static_cast<int>(idx));
+        }
+      } else {
+        fail(line_of(ov), "output." + okey, "unknown key (expected one of " + key_names(sweep_output_keys()) + ")");
+      }
+    }
+  }
+
+  // [grid]: each axis is a key path with a list of values, or a label with a list of inline tables.
+  void grid(const toml::node& v, std::vector<Axis>& axes) const {
+    const toml::table* t = v.as_table();
+    if (!t) fail(line_of(v), "grid", "expected a table [grid], got " + type_name(v));
+    for (auto&& [gk, gv] : *t) {
+      Axis axis{std::string(gk.str()), line_of(gv), static_cast<int>(gk.source().begin.column), {}, {}};
+      const toml::array* a = gv.as_array();
+      if (!a || a->empty()) fail(axis.line, "grid." + axis.name, "expected a non-empty array of values or of inline tables");
+      for (const toml::node& e : *a) {
+        Settings s;
+        if (const toml::table* et = e.as_table()) {
+          if (et->empty()) fail(line_of(e), "grid." + axis.name, "empty table in a grid axis");
+          for (auto&& [ek, ev] : *et) {
+            const std::string path(ek.str());
+            s[path] = Setting{scalar(ev, kind_of_path(path, line_of(ev)), path), line_of(ev)};
+            axis.paths.push_back({{line_of(ev), static_cast<int>(ek.source().begin.column)}, path});
+          }
+        } else {
+          s[axis.name] = Setting{scalar(e, kind_of_path(axis.name, line_of(e)), axis.name), line_of(e)};
+          axis.paths.push_back({{axis.line, axis.column}, axis.name});
+        }
+        axis.values.push_back(std::move(s));
+      }
+      axes.push_back(std::move(axis));
+    }
+  }
+
+  // TOML tables iterate in key order; the grid's meaning follows the file's order instead.
+  // Coordinate columns: every key path a grid axis sets, in the order written.
+  static void order_axes(std::vector<Axis>& axes, SweepConfig& c) {
     std::stable_sort(axes.begin(), axes.end(), [](const Axis& a, const Axis& b) {
       return std::pair(a.line, a.column) < std::pair(b.line, b.column);
     });
-    // Coordinate columns: every key path a grid axis sets, in the order written.
     for (Axis& a : axes) {
       std::stable_sort(a.paths.begin(), a.paths.end());
       for (const auto& [pos, path] : a.paths)
         if (std::find(c.coord_names.begin(), c.coord_names.end(), path) == c.coord_names.end())
           c.coord_names.push_back(path);
     }
+  }
 
-    // Cartesian product, first axis slowest.
+  // The Cartesian product, first axis slowest; every point resolved (and so checked) now.
+  void expand(const Settings& base, const std::vector<Axis>& axes, SweepConfig& c) {
     std::size_t n_points = 1;
     for (const Axis& a : axes) {
       n_points *= a.values.size();
@@ -208,16 +230,8 @@ class Parser {
       }
       c.points.push_back(std::move(pt));
     }
-    for (int t : c.traces)
-      if (t >= c.learner_count())
-        fail(0, "output.traces", "learner " + std::to_string(t) + " does not exist (the sweep has " +
-                                     std::to_string(c.learner_count()) + " learners)");
-
-    finish_sweep_config(c);
-    return c;
   }
 
- private:
   int line_in(const Settings& s, const std::string& path) const {
     auto it = s.find(path);
     return it == s.end() ? 0 : it->second.line;

@@ -285,13 +285,16 @@ TYPED_TEST(EveryIntegrator, MaxSegmentTimeFailsTheLaneOnce) {
 }
 
 TYPED_TEST(EveryIntegrator, GeneralFlowThatNeverCrossesHitsMaxSegmentTime) {
-  if (!Traits<TypeParam>::general_flows) GTEST_SKIP() << "needs a stepping integrator";
   const auto integ = Traits<TypeParam>::make();
   LearnerParams capped;
   capped.max_segment_time = 5.0;
+  const LearningProblem p = square(std::make_shared<const RelaxingSystem>());
+  if (!Traits<TypeParam>::general_flows) {  // an integrator without stepping refuses such a flow outright
+    EXPECT_THROW(run(*integ, p, std::vector<std::vector<Control>>{{Control{0.3, 0}}}, {capped}), ValidationError);
+    return;
+  }
   // x1 relaxes towards 0.3, inside the face at 0.5: no crossing, ever.
-  expect_lane_one_fails(*integ, square(std::make_shared<const RelaxingSystem>()), {0.3, 0}, capped,
-                        "no boundary crossing within max_segment_time");
+  expect_lane_one_fails(*integ, p, {0.3, 0}, capped, "no boundary crossing within max_segment_time");
 }
 
 TEST(Guards, IllinoisFindsABracketedRootFromTheOutsideSide) {

@@ -26,4 +26,21 @@ class ValidationError : public Error {
   std::string reason_;
 };
 
+// A ValidationError about one learner of a batch. culprit() reads "learner <index + 1>: <key>"
+// for messages; index() (0-based) and key() stay structured, so a caller that knows where the
+// batch sits in a larger run renumbers it without parsing text.
+class LearnerError : public ValidationError {
+ public:
+  LearnerError(int index, std::string key, std::string reason)
+      : ValidationError("learner " + std::to_string(index + 1) + (key.empty() ? "" : ": " + key), std::move(reason)),
+        index_(index),
+        key_(std::move(key)) {}
+  int index() const noexcept { return index_; }
+  const std::string& key() const noexcept { return key_; }
+
+ private:
+  int index_;
+  std::string key_;
+};
+
 }  // namespace hybridlearn
