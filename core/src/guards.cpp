@@ -69,6 +69,23 @@ Crossing first_crossing(const LearnerBatch& b, int l, const double* u, std::size
   const auto S = static_cast<std::size_t>(b.stride());
   double best = std::numeric_limits<double>::infinity();
   int which = -1;
+  if (d.axis_index) {
+    // d_i = +-e_j: the same arithmetic as face_dot's axis branch, without its per-face tests.
+    // This loop is the corner rule's hot spot (a flight per allowed controller, docs/performance.md).
+    for (int i = 0; i < d.eta; ++i) {
+      const auto J = static_cast<std::size_t>(d.axis_index[i]);
+      const double sg = d.axis_sign[i];
+      const double rate = sg * u[J * u_stride];
+      if (rate <= 0.0) continue;
+      const double g = sg * (x[J * S] - d.centre[J * d.stride]) - d.offsets[static_cast<std::size_t>(i) * d.stride];
+      const double ti = std::max(0.0, -g / rate);
+      if (ti < best) {
+        best = ti;
+        which = i;
+      }
+    }
+    return {best, which};
+  }
   for (int i = 0; i < d.eta; ++i) {
     const double rate = guard_rate(d, i, u, u_stride);
     if (rate <= 0.0) continue;  // moving along or back in: never crosses face i
