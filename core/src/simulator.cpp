@@ -185,12 +185,13 @@ void Simulator::fail(LearnerBatch& b, int l, LaneFailure why, double value, cons
   b.fail_lane(l, failure_message(b, l, why, name_, plan_.t0[static_cast<std::size_t>(l)], value, detail));
 }
 
-// The one place a lane failure is worded: which lane, under which controller, and why.
+// The one place a lane failure is worded: under which controller, and why. Not the lane: its
+// position in a batch depends on --batch, and a learner's row must not (the row names the learner).
 std::string failure_message(const LearnerBatch& b, int l, LaneFailure why, std::string_view integrator, double t0,
                             double value, const std::string& detail) {
   const auto L = static_cast<std::size_t>(l);
   std::ostringstream m;
-  m << "lane " << l << ", controller " << b.xi[L] + 1 << ": ";
+  m << "controller " << b.xi[L] + 1 << ": ";
   switch (why) {
     case LaneFailure::no_crossing_ahead:
       m << "moves away from or along every boundary: no crossing ahead";

@@ -267,8 +267,12 @@ void expect_lane_one_fails(SegmentIntegrator& integ, const LearningProblem& p, C
   ASSERT_TRUE(b->results[1].failed);
   const std::string& msg = b->results[1].failure;
   EXPECT_EQ(occurrences(msg, why), 1) << msg;
-  EXPECT_EQ(occurrences(msg, "lane 1, controller 3"), 1) << msg;
+  EXPECT_EQ(occurrences(msg, "controller 3: "), 1) << msg;
+  EXPECT_EQ(occurrences(msg, "lane"), 0) << msg;  // a row must not depend on its lane in the batch
   EXPECT_TRUE(r.hits[1].empty());
+  // The same learner alone in its batch (lane 0) fails with the same words.
+  const Ran alone = run(integ, p, {{bad}}, {lane1});
+  EXPECT_EQ(alone.batch->results[0].failure, msg);
 }
 
 TYPED_TEST(EveryIntegrator, NoCrossingAheadFailsTheLaneOnce) {

@@ -26,7 +26,7 @@ enum class LaneFailure : std::uint8_t {
   solver_error,             // the solver's own report (detail: e.g. CVODE's flag)
 };
 
-// The one wording of each failure kind: "lane L, controller C: why". t0 is the segment's start,
+// The one wording of each failure kind: "controller C: why" (no lane: see simulator.cpp). t0 is the segment's start,
 // value and detail as in StepReport (detail, if any, is appended to a max_segment_time failure).
 std::string failure_message(const LearnerBatch& b, int lane, LaneFailure why, std::string_view integrator, double t0,
                             double value = 0.0, const std::string& detail = {});
