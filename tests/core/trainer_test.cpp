@@ -124,8 +124,10 @@ TEST(TrainParallel, BadLearnerIsNamedByItsGlobalIndex) {
   try {
     train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, opts(2, 4));
     FAIL();
-  } catch (const ValidationError& e) {
+  } catch (const LearnerError& e) {  // structured: index and key, no text to parse
     EXPECT_EQ(e.culprit(), "learner 14: gamma");
+    EXPECT_EQ(e.index(), 13);
+    EXPECT_EQ(e.key(), "gamma");
   }
 }
 
