@@ -191,10 +191,13 @@ const std::vector<LearnerKey>& learner_keys() {
   return keys;
 }
 
-std::vector<KeySpec> learner_key_specs() {
-  std::vector<KeySpec> v;
-  for (const auto& k : learner_keys()) v.push_back(k.spec);
-  return v;
+const std::vector<KeySpec>& learner_key_specs() {
+  static const std::vector<KeySpec> specs = [] {
+    std::vector<KeySpec> v;
+    for (const auto& k : learner_keys()) v.push_back(k.spec);
+    return v;
+  }();
+  return specs;
 }
 
 LearnerParams resolve_learner_params(std::string_view mode, LearnerDefaults system_defaults,

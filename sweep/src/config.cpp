@@ -116,8 +116,7 @@ class Parser {
       const std::string key(k.str());
       const int line = line_of(v);
       if (key == "system" || key == "learner" || key == "integrator") {
-        const std::vector<KeySpec> learner = learner_key_specs();
-        section(v, key, key == "learner" ? &learner : key == "integrator" ? &integrator_keys() : nullptr, base);
+        section(v, key, key == "learner" ? &learner_key_specs() : key == "integrator" ? &integrator_keys() : nullptr, base);
       } else if (key == "output") {
         output(v, c);
       } else if (key == "grid") {

@@ -113,7 +113,7 @@ struct LearnerKey {
   KeyValue (*get)(const LearnerParams&);
 };
 const std::vector<LearnerKey>& learner_keys();
-std::vector<KeySpec> learner_key_specs();  // the specs alone, in the same order
+const std::vector<KeySpec>& learner_key_specs();  // the specs alone, in the same order
 
 // The one order in which a learner's parameters are formed, for train, sweeps and the robot alike:
 // the library's defaults, then the mode's bundle, then the system's learner defaults (e.g. the
