@@ -7,7 +7,7 @@ namespace {
 
 std::string help_of(const KeySpec& k, const std::string& note) {
   std::string h = k.doc;
-  const std::string def = k.default_text.empty() && k.default_value ? to_string(*k.default_value) : k.default_text;
+  const std::string def = default_display(k);
   if (!def.empty()) h += " (default " + def + ")";
   if (const std::string r = range_text(k); !r.empty()) h += "; " + r;
   return h + note;

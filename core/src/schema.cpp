@@ -73,6 +73,22 @@ std::string to_string(const KeyValue& v) {
   return std::get<std::string>(v);
 }
 
+std::string display_text(const KeyValue& v) {
+  const auto* d = std::get_if<double>(&v);
+  if (!d) return to_string(v);
+  char buf[32];
+  for (int digits = 1; digits <= 17; ++digits) {
+    std::snprintf(buf, sizeof buf, "%.*g", digits, *d);
+    if (std::strtod(buf, nullptr) == *d) break;
+  }
+  return buf;
+}
+
+std::string default_display(const KeySpec& k) {
+  if (!k.default_text.empty()) return k.default_text;
+  return k.default_value ? display_text(*k.default_value) : std::string();
+}
+
 std::string_view type_name(KeyType t) {
   switch (t) {
     case KeyType::integer: return "an integer";
@@ -84,7 +100,7 @@ std::string_view type_name(KeyType t) {
 }
 
 std::string range_text(const KeySpec& k) {
-  if (k.type == KeyType::choice) return "one of " + join(k.choices, ", ");
+  if (k.type == KeyType::choice) return k.choices.empty() ? "" : "one of " + join(k.choices, ", ");
   if (k.type == KeyType::boolean) return "";
   // An integer's bound at its type's limit (int32, int64) is no bound a user needs to read.
   const bool integer = k.type == KeyType::integer, has_lo = std::isfinite(k.lo) && !(integer && k.lo <= -2147483648.0),
@@ -191,7 +207,7 @@ std::string markdown_table(const std::vector<KeySpec>& keys, std::string_view se
     if (range.rfind("one of ", 0) == 0) range = range.substr(7);
     static const char* const words[] = {"integer", "real", "boolean", "string"};
     s += "| `" + path + "` | " + words[static_cast<int>(k.type)] + " | " +
-         (k.default_text.empty() && k.default_value ? to_string(*k.default_value) : k.default_text) + " | " + range + " | " + k.doc + " |\n";
+         default_display(k) + " | " + range + " | " + k.doc + " |\n";
   }
   return s;
 }

@@ -45,6 +45,9 @@ KeySpec key_choice(std::string name, std::vector<std::string> choices, std::stri
 
 // Canonical text: integers, %.17g reals, true/false, choice names.
 std::string to_string(const KeyValue& v);
+// For people (help, docs): reals in the shortest form that reads back to the same double ("0.05").
+std::string display_text(const KeyValue& v);
+std::string default_display(const KeySpec& k);  // default_text, else display_text(default_value), else ""
 std::string_view type_name(KeyType t);  // "an integer", "a number", "true or false", "a string"
 // "must be in (0, 1]", "must be >= 1", "one of value, literal", "" (anything of its type).
 std::string range_text(const KeySpec& k);
