@@ -53,11 +53,6 @@ Settings SchemaFlags::given() const {
   return s;
 }
 
-bool SchemaFlags::was_given(const std::string& path) const {
-  auto it = entries_.find(path);
-  return it != entries_.end() && it->second.option->count() > 0;
-}
-
 std::string flag_for_culprit(const std::string& culprit) {
   const auto dot = culprit.find('.');
   if (dot == std::string::npos || culprit.find(' ') != std::string::npos) return culprit;

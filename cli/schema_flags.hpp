@@ -21,7 +21,6 @@ class SchemaFlags {
   void add_system_keys(CLI::App& app);
   // The flags given on the command line, parsed by their KeySpec (throws ValidationError naming the flag).
   Settings given() const;
-  bool was_given(const std::string& path) const;
 
  private:
   struct Entry {
