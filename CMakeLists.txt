@@ -64,6 +64,7 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/batch.cpp
   core/src/batch_io.cpp
   core/src/boundary_set.cpp
+  core/src/flights.cpp
   core/src/controller_set.cpp
   core/src/guards.cpp
   core/src/hybrid_system.cpp
@@ -72,14 +73,30 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/polytope.cpp
   core/src/problem.cpp
   core/src/schema.cpp
+  core/src/simd_target.cpp
   core/src/simulator.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
   core/src/tuning.cpp)
-hybridlearn_layer(kernels kernels SOURCES
+hybridlearn_layer(kernels kernels PUBLIC hybridlearn_core SOURCES
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
   kernels/src/sincos.cpp)
+# Runtime SIMD dispatch (core/include/hybridlearn/core/simd_target.hpp): the hot lane kernels once
+# more per x86-64 level, each file with its own -march; the rest of the build stays portable.
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  foreach(level 3 4)
+    target_sources(hybridlearn_core PRIVATE core/src/flights_x86_64_v${level}.cpp)
+    target_sources(hybridlearn_kernels PRIVATE kernels/src/serpent_x86_64_v${level}.cpp)
+    set_source_files_properties(core/src/flights_x86_64_v${level}.cpp kernels/src/serpent_x86_64_v${level}.cpp
+                                PROPERTIES COMPILE_OPTIONS "-march=x86-64-v${level}")
+  endforeach()
+else()
+  target_compile_definitions(hybridlearn_core PUBLIC HYBRIDLEARN_NO_X86_TARGETS)
+endif()
+if(HYBRIDLEARN_NATIVE)
+  target_compile_definitions(hybridlearn_core PRIVATE HYBRIDLEARN_NATIVE_BUILD)
+endif()
 hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
   PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared SOURCES
   integrators/src/analytic.cpp
@@ -115,7 +132,7 @@ execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_
 if(NOT HYBRIDLEARN_GIT_COMMIT)
   set(HYBRIDLEARN_GIT_COMMIT unknown)
 endif()
-set_source_files_properties(sweep/src/runner.cpp PROPERTIES COMPILE_DEFINITIONS
+set_source_files_properties(sweep/src/runner.cpp cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
 
 add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp

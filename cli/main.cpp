@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/simd_target.hpp"
 #include "mpi_sweep.hpp"
 #include "robot.hpp"
 #include "robot_emulator.hpp"
@@ -16,10 +17,26 @@
 
 namespace hl = hybridlearn;
 
+namespace {
+
+// Which code runs: the SIMD target the kernels dispatch to is part of what produced a number.
+std::string version_text() {
+  std::string simd;
+  try {
+    simd = hl::simd_summary();
+  } catch (const std::exception& e) {
+    simd = std::string("unavailable: ") + e.what();
+  }
+  return std::string("hybridlearn ") + HYBRIDLEARN_VERSION + " (" + HYBRIDLEARN_GIT_COMMIT + ")\nsimd: " + simd;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{"hybridlearn: learn switching policies and decision boundaries of hybrid robots\n"
                "(O'Flaherty & Egerstedt, \"Low-Dimensional Learning for Complex Robots\")"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", [] { return version_text(); });
   hl::cli::TrainOptions o;
   auto* train = app.add_subcommand("train", "Learn a system with Algorithm 1 and report the greedy policy's rate "
                                             "(a one-point sweep; every key of docs/sweeps.md is a flag)");
@@ -49,6 +66,7 @@ int main(int argc, char** argv) {
     return app.exit(e);
   }
   try {
+    hl::active_simd_target();  // a bad HYBRIDLEARN_SIMD fails here, before any work
     if (*train) return hl::cli::run_train(o);
     if (*help) return std::printf("%s", hl::keys_markdown().c_str()) < 0 ? 1 : 0;
     if (*sim) return hl::cli::run_simulate(so);

@@ -84,10 +84,10 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   const std::vector<ValidSets> valid_sets = validate_lanes(problems, params);
   allocate_buffers();
   results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
+  find_axis_aligned_faces(problems);  // before the lanes: their flight caches need it
   for (int l = 0; l < lanes_; ++l)
     load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
               seeds[static_cast<std::size_t>(l)]);
-  find_axis_aligned_faces(problems);
 }
 
 // Validates each lane's parameters and problem against the batch's shape and returns its E(beta);
@@ -281,15 +281,32 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
   return any;
 }
 
+// The lane's flight_recip block and flight_exact bits (core/flights.hpp): reciprocals only where
+// a float holds 1/u to 2^-24 relative, exact flights for controllers with any other component.
+void LearnerBatch::rebuild_flight_cache(int lane) {
+  const int k = shape_.k, m = shape_.n_input, words = shape_.words();
+  float* r = &flight_recip[static_cast<std::size_t>(lane) * static_cast<std::size_t>(k) * static_cast<std::size_t>(m)];
+  for (int w = 0; w < words; ++w) flight_exact[at(w, lane)] = 0;
+  for (int a = 0; a < k; ++a)
+    for (int j = 0; j < m; ++j) {
+      const double u = controllers[at(a * m + j, lane)];
+      const bool fits = std::abs(u) >= 1e-30 && std::abs(u) <= 1e30;
+      r[static_cast<std::size_t>(j) * k + a] = fits ? static_cast<float>(1.0 / u) : 0.0f;
+      if (!fits && u != 0.0) flight_exact[at(a / 64, lane)] |= std::uint64_t{1} << (a % 64);
+    }
+}
+
 bool LearnerBatch::rebuild_caches(int lane) {
   const int k = shape_.k, W = shape_.window, words = shape_.words();
   const auto S = static_cast<std::size_t>(stride_);
   bool all = true;
-  if (system_->internal_rate_is_input())
+  if (system_->internal_rate_is_input()) {
     for (int i = 0; i < shape_.eta; ++i) {
       all = inward_controllers(*this, lane, i, &inward_bits[at(i * words, lane)], S) && all;
       for (int w = 0; w < words; ++w) valid_bits[at((i + 1) * words + w, lane)] = inward_bits[at(i * words + w, lane)];
     }
+    if (!axis_index_.empty()) rebuild_flight_cache(lane);
+  }
   for (int s = 0; s <= shape_.eta; ++s) {
     int under = 0;
     for (int a = 0; a < k; ++a) {

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <string>
 
+#include "hybridlearn/core/flights.hpp"
 #include "hybridlearn/core/tuning.hpp"
 
 namespace hybridlearn {
@@ -85,21 +86,64 @@ bool Learner::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
 // The touched-faces fallback (counted): of its controllers keep those whose flight to the next
 // crossing is at least half the longest any of them has (x_I moves linearly, so the time is
 // exact): the fallback may not point inward at every near face, but it must not make a vanishing
-// segment.
+// segment. The decisions are those of the exact flights (first_crossing) in every case.
 void Learner::keep_long_flights(LearnerBatch& b, int lane) {
   ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-  const int m = b.shape().n_input, k = b.shape().k, words = b.shape().words();
-  const std::size_t S = static_cast<std::size_t>(b.stride());
-  double longest = 0.0;
-  std::vector<double>& times = gather_p_;
-  times.assign(static_cast<std::size_t>(k), 0.0);
+  const int words = b.shape().words();
+  std::vector<double>& exact = gather_p_;  // exact flight of controller a, or -1 while unknown
+  exact.assign(static_cast<std::size_t>(b.shape().k), -1.0);
+  if (!b.axis_index().empty()) estimate_flights(b, lane);
+  auto flight = [&](int a) -> double {
+    double& t = exact[static_cast<std::size_t>(a)];
+    if (t < 0.0) t = first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)],
+                                    static_cast<std::size_t>(b.stride())).tau;
+    return t;
+  };
+  const bool estimated = !b.axis_index().empty();
+  const double tol = kFlightEstimateTolerance;
+  // Bounds on each exact flight: the exact value once known, else the estimate's error interval.
+  auto lower = [&](int a) { return exact[a] >= 0.0 ? exact[a] : estimate_[a] * (1.0 - tol); };
+  auto upper = [&](int a) { return exact[a] >= 0.0 ? exact[a] : estimate_[a] * (1.0 + tol); };
+  if (!estimated)
+    for_each_bit(allowed_bits_.data(), 1, words, flight);
+  double at_least = 0.0;  // the longest flight is at least this
+  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) { at_least = std::max(at_least, lower(a)); });
+  double longest = 0.0;  // exact: only controllers that might be the longest need their flight
   for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-    times[static_cast<std::size_t>(a)] = first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], S).tau;
-    longest = std::max(longest, times[static_cast<std::size_t>(a)]);
+    if (upper(a) >= at_least) longest = std::max(longest, flight(a));
   });
+  const double half = 0.5 * longest;
   for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-    if (!(times[static_cast<std::size_t>(a)] >= 0.5 * longest))
-      allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
+    const bool keep = lower(a) >= half ? true : upper(a) < half ? false : flight(a) >= half;
+    if (!keep) allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
+  });
+}
+
+// Axis-aligned faces and f_I = u: estimate_ (k) from the lane's cached reciprocals, with the
+// flights that an estimate cannot bound (flight_exact, or not a normal number) made exact.
+void Learner::estimate_flights(LearnerBatch& b, int lane) {
+  const BatchShape& sh = b.shape();
+  const int nI = sh.n_internal, k = sh.k;
+  room_up_.assign(static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
+  room_down_.assign(static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
+  const std::vector<int>& axis = b.axis_index();
+  for (int i = 0; i < sh.eta; ++i) {
+    const int j = axis[static_cast<std::size_t>(i)];
+    const double sg = b.axis_sign()[static_cast<std::size_t>(i)];
+    // -g_i, exactly as first_crossing computes it.
+    const double g = sg * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]) - b.offsets[b.at(i, lane)];
+    double& room = (sg > 0.0 ? room_up_ : room_down_)[static_cast<std::size_t>(j)];
+    room = std::min(room, -g);
+  }
+  estimate_.resize(static_cast<std::size_t>(k));
+  const float* recip = &b.flight_recip[static_cast<std::size_t>(lane) * static_cast<std::size_t>(k) * static_cast<std::size_t>(sh.n_input)];
+  axis_flight_estimates(nI, k, recip, room_up_.data(), room_down_.data(), estimate_.data());
+  for_each_bit(allowed_bits_.data(), 1, sh.words(), [&](int a) {
+    const double e = estimate_[static_cast<std::size_t>(a)];
+    const bool odd = (b.flight_exact[b.at(a / 64, lane)] >> (a % 64)) & 1u;
+    if (odd || !(e >= 1e-280 && e < std::numeric_limits<double>::infinity()))
+      gather_p_[static_cast<std::size_t>(a)] =
+          first_crossing(b, lane, &b.controllers[b.at(a * sh.n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
   });
 }
 

@@ -20,6 +20,7 @@
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/trace_csv.hpp"
+#include "hybridlearn/core/simd_target.hpp"
 #include "hybridlearn/sweep/results.hpp"
 
 #ifndef HYBRIDLEARN_VERSION
@@ -260,6 +261,8 @@ void SweepWriter::flush(const char* status) {
   m["shard"] = {{"index", options_.shard.index}, {"count", options_.shard.count}};
   m["learners_in_shard"] = total_;
   m["machine"] = machine_json();
+  m["simd_target"] = std::string(to_string(active_simd_target()));
+  m["simd"] = simd_summary();
   m["threads"] = options_.threads > 0 ? options_.threads : static_cast<int>(std::thread::hardware_concurrency());
   m["batch"] = options_.batch > 0 ? options_.batch : config_.batch;
   if (options_.mpi_ranks > 0) m["mpi_ranks"] = options_.mpi_ranks;

@@ -74,6 +74,7 @@ class Learner final : public HitHandler {
   void allowed_controllers(LearnerBatch& b, int lane, int s);
   bool corner_by_bitsets(LearnerBatch& b, int lane, int s);
   void keep_long_flights(LearnerBatch& b, int lane);
+  void estimate_flights(LearnerBatch& b, int lane);
   void corner_by_rates(LearnerBatch& b, int lane, int s);
   void candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand);
   TraceSink* trace_;
@@ -81,6 +82,7 @@ class Learner final : public HitHandler {
   std::vector<int> near_faces_;
   std::vector<std::uint64_t> allowed_bits_;
   bool allowed_full_ = true;
+  std::vector<double> room_up_, room_down_, estimate_;
   std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };
 

@@ -26,7 +26,16 @@
 #include <cmath>
 #include <cstdint>
 
+// Each SIMD target's translation unit (kernels/src/serpent_<target>.cpp, simd_target.hpp) defines
+// HYBRIDLEARN_SIMD_NS before including this header, so its copies of these inline functions,
+// compiled for its instruction set, get their own names: the linker can then never hand an
+// AVX-512 copy to baseline code (an ODR violation and a SIGILL on older CPUs).
+#ifndef HYBRIDLEARN_SIMD_NS
+#define HYBRIDLEARN_SIMD_NS simd_baseline
+#endif
+
 namespace hybridlearn::kernels {
+inline namespace HYBRIDLEARN_SIMD_NS {
 
 // a*b + c: one fused instruction where the target has a fast FMA (x86-64 with -mfma or
 // -march=native, AArch64), else a rounded product and a rounded sum. std::fma then compiles to
@@ -80,6 +89,8 @@ inline void sincos_lane(double x, double& s, double& c) {
   s = std::bit_cast<double>(s0 ^ ((q & 2u) << 62));         // negative for q = 2, 3
   c = std::bit_cast<double>(c0 ^ (((q + 1u) & 2u) << 62));  // negative for q = 1, 2
 }
+
+}  // namespace HYBRIDLEARN_SIMD_NS
 
 // sin and cos of x[0..n) into s, c: a '#pragma omp simd' loop over sincos_lane (benchmarks, tests).
 void sincos_lanes(int n, const double* x, double* s, double* c);

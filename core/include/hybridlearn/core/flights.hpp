@@ -1,0 +1,24 @@
+#pragma once
+// Flight times in an axis-aligned box, for the corner rule's fallback (learner.cpp
+// keep_long_flights): for f_I = u the state moves in a straight line, so a controller's time to
+// the next face is exact, min over axes j of room_j / |u_j| (room ahead in u_j's direction).
+// Computing that for ~k/2 controllers at every fallback was the default serpent's hot spot
+// (docs/performance.md); these estimates replace the divisions by products with cached
+// reciprocals, vectorised over controllers, and the caller makes the result exact (see below).
+namespace hybridlearn {
+
+// Relative error bound of axis_flight_estimates against the exact flights that first_crossing
+// computes (float reciprocals: 2^-24, then two double roundings; 1e-6 leaves a wide margin).
+inline constexpr double kFlightEstimateTolerance = 1e-6;
+
+// For controllers a in [0, k): t[a] = max(0, min over j in [0, axes) of
+//   room_up[j] * r[j*k + a]    where r > 0 (u_a(j) > 0, r = 1/u_a(j) as float),
+//   room_down[j] * -r[j*k + a] where r < 0;
+// axes with r == 0 do not count; +inf when none counts. Within kFlightEstimateTolerance
+// (relative) of the exact flight when every counted r came from 1e-30 <= |u| <= 1e30 and the
+// result is a normal number; the caller recomputes the others exactly.
+// Dispatched to the SIMD target (simd_target.hpp); every target gives the same bits (no fusion).
+void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down,
+                           double* t);
+
+}  // namespace hybridlearn

@@ -1,0 +1,32 @@
+#include "hybridlearn/core/flights.hpp"
+
+#include "hybridlearn/core/simd_target.hpp"
+
+#define HYBRIDLEARN_SIMD_NS simd_baseline
+#include "flights_blocks.inc"
+#undef HYBRIDLEARN_SIMD_NS
+
+#define HYBRIDLEARN_DECLARE_FLIGHTS(ns)                                                                      \
+  namespace hybridlearn::ns {                                                                                \
+  void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down, \
+                             double* t);                                                                     \
+  }
+#if HYBRIDLEARN_X86_TARGETS
+HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v3)
+HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v4)
+#endif
+
+namespace hybridlearn {
+
+void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down,
+                           double* t) {
+  switch (active_simd_target()) {
+#if HYBRIDLEARN_X86_TARGETS
+    case SimdTarget::avx512: return simd_x86_64_v4::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
+    case SimdTarget::avx2: return simd_x86_64_v3::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
+#endif
+    default: return simd_baseline::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
+  }
+}
+
+}  // namespace hybridlearn

@@ -1,0 +1,28 @@
+// The body of axis_flight_estimates for one SIMD target: included by flights.cpp (baseline) and
+// flights_x86_64_v3.cpp / _v4.cpp, each with its own HYBRIDLEARN_SIMD_NS and -march.
+#include <limits>
+
+#include "hybridlearn/core/flights.hpp"
+
+namespace hybridlearn::HYBRIDLEARN_SIMD_NS {
+
+void axis_flight_estimates(int axes, int k, const float* __restrict recip, const double* __restrict room_up,
+                           const double* __restrict room_down, double* __restrict t) {
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+#pragma omp simd
+  for (int a = 0; a < k; ++a) t[a] = kInf;
+  for (int j = 0; j < axes; ++j) {
+    const double up = room_up[j], down = -room_down[j];
+    const float* r = recip + static_cast<long>(j) * k;
+#pragma omp simd
+    for (int a = 0; a < k; ++a) {
+      const double ra = r[a];
+      const double v = ra > 0.0 ? up * ra : ra < 0.0 ? down * ra : kInf;
+      t[a] = v < t[a] ? v : t[a];
+    }
+  }
+#pragma omp simd
+  for (int a = 0; a < k; ++a) t[a] = t[a] > 0.0 ? t[a] : 0.0;
+}
+
+}  // namespace hybridlearn::HYBRIDLEARN_SIMD_NS

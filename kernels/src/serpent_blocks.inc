@@ -1,0 +1,196 @@
+// The serpent's fast kernel: the body of serpent_flow for one SIMD target. Included once per
+// target by serpent.cpp (baseline) and serpent_x86_64_v3.cpp / serpent_x86_64_v4.cpp, each with
+// its own HYBRIDLEARN_SIMD_NS and compiler flags (CMakeLists.txt, simd_target.hpp). Everything
+// here has internal linkage or lives in that namespace, so the copies never mix.
+#include <cmath>
+#include <cstddef>
+#include <numbers>
+
+#include "hybridlearn/kernels/serpent.hpp"
+#include "hybridlearn/kernels/sincos.hpp"
+
+// Vectorisation, checked with -fopt-info-vec-optimized (GCC 12.2, -O3 -std=c++20 -fopenmp-simd):
+// in every drag reading and in both the full- and the partial-block code, the two per-link loops
+// of link_step (kinematics + sincos, then the drag sums) and the block set-up and division loops
+// are "loop vectorized", with 16-byte vectors for plain x86-64 and 32-byte vectors with
+// -march=native (an AVX-512 machine, where GCC prefers 256-bit vectors). The one exception is
+// the 8-element sqrt loop of the isotropic and prose readings: it vectorises only with
+// -fno-math-errno (see link_step). The loops over links and blocks are not meant to vectorise.
+// Measured, N = 15, 64 lanes, one core: reference ~200 ns per lane per right-hand side, this
+// kernel ~80 ns (plain x86-64) and ~28 ns (-march=native, componentwise).
+
+namespace hybridlearn::kernels {
+namespace {
+
+constexpr int kBlock = 8;
+constexpr double kEps2 = kSerpentProseEps * kSerpentProseEps;
+
+inline std::size_t at(int row, int stride, int lane) {
+  return static_cast<std::size_t>(row) * static_cast<std::size_t>(stride) + static_cast<std::size_t>(lane);
+}
+
+// Running per-lane sums over the links of one block of 8 lanes.
+struct alignas(64) Acc {
+  double phi[kBlock], phid[kBlock];  // phi_i, phi_dot_i of the current link
+  double vx[kBlock], vy[kBlock];     // velocity of joint J_{i-1}: head velocity + sum_{j<i} l_j phid_j e_perp(phi_j)
+  double fx[kBlock], fy[kBlock], ms[kBlock];
+};
+
+// One link for 8 lanes; th, ui, li, mi, ci point at 8 consecutive values (a row of the batch or a
+// gathered copy: the arithmetic is the same either way, so the results are too).
+template <SerpentDrag D>
+inline void link_step(Acc& a, const double* __restrict th, const double* __restrict ui,
+                      const double* __restrict li, const double* __restrict mi, const double* __restrict ci) {
+  constexpr bool kNorm = D == SerpentDrag::isotropic || D == SerpentDrag::prose;
+  alignas(64) double px[kBlock], py[kBlock], nrm[kBlock];
+#pragma omp simd
+  for (int l = 0; l < kBlock; ++l) {
+    const double phi = a.phi[l] + th[l];
+    const double phid = a.phid[l] + ui[l];
+    a.phi[l] = phi;
+    a.phid[l] = phid;
+    double s, c;
+    sincos_lane(phi, s, c);
+    const double w = li[l] * phid;  // speed of J_i relative to J_{i-1}
+    const double hw = 0.5 * w;
+    px[l] = fmadd(-hw, s, a.vx[l]);
+    py[l] = fmadd(hw, c, a.vy[l]);
+    a.vx[l] = fmadd(-w, s, a.vx[l]);
+    a.vy[l] = fmadd(w, c, a.vy[l]);
+    if constexpr (D == SerpentDrag::isotropic) nrm[l] = fmadd(px[l], px[l], py[l] * py[l]);
+    if constexpr (D == SerpentDrag::prose) nrm[l] = fmadd(px[l], px[l], fmadd(py[l], py[l], kEps2));
+  }
+  // sqrt in a loop of its own: unless built with -fno-math-errno, GCC keeps a call to libm's sqrt
+  // (for errno) beside the instruction, and a loop with a call does not vectorise. This way only
+  // these 8 square roots stay scalar (sqrtsd, IEEE-exact like sqrtpd: the same bits either way).
+  if constexpr (kNorm) {
+#pragma omp simd
+    for (int l = 0; l < kBlock; ++l) nrm[l] = std::sqrt(nrm[l]);
+  }
+#pragma omp simd
+  for (int l = 0; l < kBlock; ++l) {
+    const double cc = ci[l];
+    if constexpr (D == SerpentDrag::componentwise) {
+      a.fx[l] = fmadd(-cc, px[l] * std::abs(px[l]), a.fx[l]);
+      a.fy[l] = fmadd(-cc, py[l] * std::abs(py[l]), a.fy[l]);
+    } else if constexpr (D == SerpentDrag::isotropic) {
+      const double g = cc * nrm[l];
+      a.fx[l] = fmadd(-g, px[l], a.fx[l]);
+      a.fy[l] = fmadd(-g, py[l], a.fy[l]);
+    } else if constexpr (D == SerpentDrag::prose) {
+      const double g = (cc * (a.phid[l] * a.phid[l])) / nrm[l];
+      a.fx[l] = fmadd(-g, px[l], a.fx[l]);
+      a.fy[l] = fmadd(-g, py[l], a.fy[l]);
+    } else {
+      a.fx[l] = fmadd(-cc, px[l] * px[l], a.fx[l]);
+      a.fy[l] = fmadd(-cc, py[l] * py[l], a.fy[l]);
+    }
+    a.ms[l] = a.ms[l] + mi[l];
+  }
+}
+
+// Lanes [base, base + 8) when Full, else the n < 8 lanes [base, base + n), computed as a full
+// block whose missing lanes repeat lane `base` (so no lane reads or writes past the batch).
+template <SerpentDrag D, bool Full>
+void block(int N, int S, const double* __restrict x, const double* __restrict u, const double* __restrict p,
+           double* __restrict dx, int base, int n) {
+  Acc a;
+  alignas(64) double xd[kBlock], yd[kBlock];
+  auto gather = [&](const double* row, double* out) {
+    for (int l = 0; l < kBlock; ++l) out[l] = row[l < n ? l : 0];
+  };
+  if constexpr (Full) {
+#pragma omp simd
+    for (int l = 0; l < kBlock; ++l) {
+      xd[l] = x[at(N + 2, S, base + l)];
+      yd[l] = x[at(N + 3, S, base + l)];
+    }
+  } else {
+    gather(x + at(N + 2, S, base), xd);
+    gather(x + at(N + 3, S, base), yd);
+  }
+#pragma omp simd
+  for (int l = 0; l < kBlock; ++l) {
+    a.phi[l] = std::numbers::pi;
+    a.phid[l] = 0.0;
+    a.vx[l] = xd[l];
+    a.vy[l] = yd[l];
+    a.fx[l] = a.fy[l] = a.ms[l] = 0.0;
+  }
+  for (int i = 0; i < N; ++i) {
+    const double* th = x + at(i, S, base);
+    const double* ui = u + at(i, S, base);
+    const double* li = p + at(i, S, base);
+    const double* mi = p + at(N + i, S, base);
+    const double* ci = p + at(2 * N + i, S, base);
+    if constexpr (Full) {
+      link_step<D>(a, th, ui, li, mi, ci);
+    } else {
+      alignas(64) double g[5][kBlock];
+      gather(th, g[0]);
+      gather(ui, g[1]);
+      gather(li, g[2]);
+      gather(mi, g[3]);
+      gather(ci, g[4]);
+      link_step<D>(a, g[0], g[1], g[2], g[3], g[4]);
+    }
+  }
+  alignas(64) double ax[kBlock], ay[kBlock];
+#pragma omp simd
+  for (int l = 0; l < kBlock; ++l) {
+    ax[l] = a.fx[l] / a.ms[l];
+    ay[l] = a.fy[l] / a.ms[l];
+  }
+  const int nl = Full ? kBlock : n;
+  for (int i = 0; i < N; ++i) {
+    const double* ui = u + at(i, S, base);
+    double* out = dx + at(i, S, base);
+#pragma omp simd
+    for (int l = 0; l < nl; ++l) out[l] = ui[l];
+  }
+  double* dxx = dx + at(N, S, base);
+  double* dxy = dx + at(N + 1, S, base);
+  double* dvx = dx + at(N + 2, S, base);
+  double* dvy = dx + at(N + 3, S, base);
+  double* dr = dx + at(N + 4, S, base);
+#pragma omp simd
+  for (int l = 0; l < nl; ++l) {
+    dxx[l] = xd[l];
+    dxy[l] = yd[l];
+    dvx[l] = ax[l];
+    dvy[l] = ay[l];
+    dr[l] = xd[l];
+  }
+}
+
+template <SerpentDrag D>
+void flow_blocks(int N, int lanes, int S, const double* x, const double* u, const double* p, double* dx) {
+  const int full = lanes / kBlock * kBlock;
+  for (int b = 0; b < full; b += kBlock) block<D, true>(N, S, x, u, p, dx, b, kBlock);
+  if (full < lanes) block<D, false>(N, S, x, u, p, dx, full, lanes - full);
+}
+
+}  // namespace
+
+namespace HYBRIDLEARN_SIMD_NS {
+
+void serpent_flow_fast(int links, SerpentDrag drag, int lanes, int stride, const double* x, const double* u,
+                       const double* params, double* dx) {
+  switch (drag) {
+    case SerpentDrag::componentwise:
+      flow_blocks<SerpentDrag::componentwise>(links, lanes, stride, x, u, params, dx);
+      break;
+    case SerpentDrag::isotropic:
+      flow_blocks<SerpentDrag::isotropic>(links, lanes, stride, x, u, params, dx);
+      break;
+    case SerpentDrag::prose:
+      flow_blocks<SerpentDrag::prose>(links, lanes, stride, x, u, params, dx);
+      break;
+    case SerpentDrag::literal:
+      flow_blocks<SerpentDrag::literal>(links, lanes, stride, x, u, params, dx);
+      break;
+  }
+}
+
+}  // namespace HYBRIDLEARN_SIMD_NS
+}  // namespace hybridlearn::kernels
