@@ -82,13 +82,23 @@ hybridlearn_layer(kernels kernels PUBLIC hybridlearn_core SOURCES
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
   kernels/src/sincos.cpp)
+hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
+  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared SOURCES
+  integrators/src/analytic.cpp
+  integrators/src/cvode_integrator.cpp
+  integrators/src/cvode_session.cpp
+  integrators/src/dopri.cpp
+  integrators/src/dopri_lanes.cpp
+  integrators/src/factory.cpp)
 # Runtime SIMD dispatch (core/include/hybridlearn/core/simd_target.hpp): the hot lane kernels once
 # more per x86-64 level, each file with its own -march; the rest of the build stays portable.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   foreach(level 3 4)
     target_sources(hybridlearn_core PRIVATE core/src/flights_x86_64_v${level}.cpp)
     target_sources(hybridlearn_kernels PRIVATE kernels/src/serpent_x86_64_v${level}.cpp)
+    target_sources(hybridlearn_integrators PRIVATE integrators/src/dopri_lanes_x86_64_v${level}.cpp)
     set_source_files_properties(core/src/flights_x86_64_v${level}.cpp kernels/src/serpent_x86_64_v${level}.cpp
+                                integrators/src/dopri_lanes_x86_64_v${level}.cpp
                                 PROPERTIES COMPILE_OPTIONS "-march=x86-64-v${level}")
   endforeach()
 else()
@@ -97,13 +107,6 @@ endif()
 if(HYBRIDLEARN_NATIVE)
   target_compile_definitions(hybridlearn_core PRIVATE HYBRIDLEARN_NATIVE_BUILD)
 endif()
-hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
-  PRIVATE SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared SOURCES
-  integrators/src/analytic.cpp
-  integrators/src/cvode_integrator.cpp
-  integrators/src/cvode_session.cpp
-  integrators/src/dopri.cpp
-  integrators/src/factory.cpp)
 hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hybridlearn_integrators SOURCES
   systems/src/brockett.cpp
   systems/src/scooter.cpp

@@ -8,6 +8,7 @@ add_executable(hybridlearn_tests
   core/polytope_test.cpp
   core/rng_test.cpp
   core/schema_test.cpp
+  core/simd_target_test.cpp
   systems/registry_test.cpp
   systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp

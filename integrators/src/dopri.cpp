@@ -1,5 +1,7 @@
 #include "hybridlearn/integrators/dopri.hpp"
 
+#include "dopri_lanes.hpp"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -18,28 +20,10 @@ constexpr double a51 = 19372.0 / 6561, a52 = -25360.0 / 2187, a53 = 64448.0 / 65
 constexpr double a61 = 9017.0 / 3168, a62 = -355.0 / 33, a63 = 46732.0 / 5247, a64 = 49.0 / 176,
                  a65 = -5103.0 / 18656;
 constexpr double a71 = 35.0 / 384, a73 = 500.0 / 1113, a74 = 125.0 / 192, a75 = -2187.0 / 6784, a76 = 11.0 / 84;
-constexpr double e1 = 71.0 / 57600, e3 = -71.0 / 16695, e4 = 71.0 / 1920, e5 = -17253.0 / 339200, e6 = 22.0 / 525,
-                 e7 = -1.0 / 40;
 // Continuous extension of order 4 (Hairer, Norsett & Wanner, dopri5's CONTD5).
 constexpr double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700410799.0,
                  d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0,
                  d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
-
-// ytmp = y + hh * sum_j a_j k_j over all rows and lanes.
-template <std::size_t J>
-void combine(int n, int S, const double* y, const double* hh, const std::array<const double*, J>& ks,
-             const std::array<double, J>& a, double* out) {
-  for (int r = 0; r < n; ++r) {
-    const double* yr = y + static_cast<std::size_t>(r) * S;
-    double* o = out + static_cast<std::size_t>(r) * S;
-#pragma omp simd
-    for (int l = 0; l < S; ++l) {
-      double acc = 0.0;
-      for (std::size_t j = 0; j < J; ++j) acc += a[j] * ks[j][static_cast<std::size_t>(r) * S + l];
-      o[l] = yr[l] + hh[l] * acc;
-    }
-  }
-}
 
 }  // namespace
 
@@ -122,7 +106,7 @@ void BatchedDopriIntegrator::stages(LearnerBatch& b) {
   for (std::size_t j = 0; j < 7; ++j) k[j] = w.k[j].data();
   auto f = [&](const double* x, double* dx) { w.sys->flow(S, S, x, b.u.data(), w.np ? b.sys_params.data() : nullptr, dx); };
   auto stage = [&](const auto& ks, const auto& a, int out) {
-    combine(n, S, y, hh, ks, a, w.ytmp.data());
+    dopri_combine(static_cast<int>(ks.size()), n, S, y, hh, ks.data(), a.data(), w.ytmp.data());
     f(w.ytmp.data(), w.k[static_cast<std::size_t>(out)].data());
   };
   using P = const double*;
@@ -131,8 +115,8 @@ void BatchedDopriIntegrator::stages(LearnerBatch& b) {
   stage(std::array<P, 3>{k[0], k[1], k[2]}, std::array{a41, a42, a43}, 3);
   stage(std::array<P, 4>{k[0], k[1], k[2], k[3]}, std::array{a51, a52, a53, a54}, 4);
   stage(std::array<P, 5>{k[0], k[1], k[2], k[3], k[4]}, std::array{a61, a62, a63, a64, a65}, 5);
-  combine(n, S, y, hh, std::array<P, 5>{k[0], k[2], k[3], k[4], k[5]}, std::array{a71, a73, a74, a75, a76},
-          w.ynew.data());
+  dopri_combine(5, n, S, y, hh, std::array<P, 5>{k[0], k[2], k[3], k[4], k[5]}.data(),
+                std::array{a71, a73, a74, a75, a76}.data(), w.ynew.data());
   f(w.ynew.data(), w.k[6].data());
 }
 
@@ -143,18 +127,8 @@ void BatchedDopriIntegrator::error_norms(const LearnerBatch& b) {
   const double *y = b.x.data(), *hh = w.hh.data();
   const double *k0 = w.k[0].data(), *k2 = w.k[2].data(), *k3 = w.k[3].data(), *k4 = w.k[4].data(),
                *k5 = w.k[5].data(), *k6 = w.k[6].data();
-  double* err = w.err.data();
-  std::fill(w.err.begin(), w.err.end(), 0.0);
-  for (int r = 0; r < n; ++r) {
-    const std::size_t o_r = static_cast<std::size_t>(r) * S;
-#pragma omp simd
-    for (int l = 0; l < S; ++l) {
-      const std::size_t i = o_r + static_cast<std::size_t>(l);
-      const double e = hh[l] * (e1 * k0[i] + e3 * k2[i] + e4 * k3[i] + e5 * k4[i] + e6 * k5[i] + e7 * k6[i]);
-      const double sc = options_.atol + options_.rtol * std::max(std::abs(y[i]), std::abs(w.ynew[i]));
-      err[l] += (e / sc) * (e / sc);
-    }
-  }
+  dopri_error_sums(n, S, y, w.ynew.data(), hh, std::array<const double*, 6>{k0, k2, k3, k4, k5, k6}.data(),
+                   options_.atol, options_.rtol, w.err.data());
 }
 
 // One lane's verdict on its step: failure, acceptance (and the next step size) or rejection.
