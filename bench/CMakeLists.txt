@@ -1,3 +1,3 @@
 find_package(benchmark REQUIRED)
-add_executable(hybridlearn_bench brockett_bench.cpp serpent_bench.cpp)
+add_executable(hybridlearn_bench brockett_bench.cpp serpent_bench.cpp serpent_defaults_bench.cpp)
 target_link_libraries(hybridlearn_bench PRIVATE hybridlearn benchmark::benchmark_main hybridlearn_warnings)
