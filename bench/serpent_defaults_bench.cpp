@@ -155,11 +155,12 @@ BENCHMARK(BM_SerpentCliDefaultsLinks)
     ->Arg(5)->Arg(15)->Arg(30)->Arg(60)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
-// Item 3. Lane scaling at a bounded total: about 1e5 learning updates per run, at least 25 per
-// learner (4096 and 16384 lanes run 1e5 and 4e5: with fewer, set-up would dominate), and a one-hit
-// evaluation, whose default 2200 hits would multiply the large batches' work by up to 90.
-// args: lanes, threads.
-long lane_scan_hits(int lanes) { return std::max(25L, 100000L / lanes); }
+// Item 3. Lane scaling at a bounded total: about 1e5 learning updates per run (at least 10 per
+// learner: 16384 lanes run 1.6e5) and a one-hit evaluation, whose default 2200 hits would multiply
+// the large batches' work by up to 200. Each learner's set-up (problem draw, validation, buffers)
+// costs about as much as 20 updates, so from 1024 lanes on it is a visible part of the rate: what a
+// run of many short learners pays. args: lanes, threads.
+long lane_scan_hits(int lanes) { return std::max(10L, 100000L / lanes); }
 
 void BM_SerpentCliDefaultsLanes(benchmark::State& st) {
   const int lanes = static_cast<int>(st.range(0)), threads = static_cast<int>(st.range(1));
