@@ -64,10 +64,17 @@ BatchShape batch_shape(const HybridSystem& s, const LearningProblem& first, cons
 
 void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst) {
   const int n = static_cast<int>(lanes.size());
-  for (int r = 0; r < rows; ++r)
-    for (int c = 0; c < columns; ++c)
-      dst[static_cast<std::size_t>(r) * columns + c] =
-          src[static_cast<std::size_t>(r) * stride + lanes[static_cast<std::size_t>(std::min(c, n - 1))]];
+  // The source column of each destination column, once (the padding repeats the last lane).
+  constexpr int kMaxHoisted = 64;
+  std::size_t col[kMaxHoisted];
+  const int hoisted = std::min(columns, kMaxHoisted);
+  for (int c = 0; c < hoisted; ++c) col[c] = static_cast<std::size_t>(lanes[static_cast<std::size_t>(std::min(c, n - 1))]);
+  for (int r = 0; r < rows; ++r) {
+    const double* s = src + static_cast<std::size_t>(r) * stride;
+    double* d = dst + static_cast<std::size_t>(r) * columns;
+    for (int c = 0; c < hoisted; ++c) d[c] = s[col[c]];
+    for (int c = hoisted; c < columns; ++c) d[c] = s[lanes[static_cast<std::size_t>(std::min(c, n - 1))]];
+  }
 }
 
 LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const std::vector<LearnerParams>& params,

@@ -6,8 +6,12 @@
 #include <cmath>
 #include <cstddef>
 
+#include "hybridlearn/core/aligned.hpp"
+
 namespace hybridlearn::HYBRIDLEARN_SIMD_NS {
 namespace {
+
+constexpr int kLanes = kLanePad;  // every batch stride is a multiple of it (padded_lanes)
 
 // ytmp = y + hh * sum_j a_j k_j over all rows and lanes.
 template <std::size_t J>
@@ -19,14 +23,17 @@ void combine(int n, int S, const double* y, const double* hh, const double* cons
     c[j] = a[j];
     k[j] = ks[j];
   }
+  // S is a multiple of kLanes (padded_lanes): fixed-width inner loops vectorise without the
+  // peeling and remainder code an unknown trip count costs on rows this short.
   for (int r = 0; r < n; ++r) {
-    const double* yr = y + static_cast<std::size_t>(r) * S;
-    double* o = out + static_cast<std::size_t>(r) * S;
+    const std::size_t o_r = static_cast<std::size_t>(r) * S;
+    for (int l0 = 0; l0 < S; l0 += kLanes) {
 #pragma omp simd
-    for (int l = 0; l < S; ++l) {
-      double acc = 0.0;
-      for (std::size_t j = 0; j < J; ++j) acc += c[j] * k[j][static_cast<std::size_t>(r) * S + l];
-      o[l] = yr[l] + hh[l] * acc;
+      for (int l = l0; l < l0 + kLanes; ++l) {
+        double acc = 0.0;
+        for (std::size_t j = 0; j < J; ++j) acc += c[j] * k[j][o_r + static_cast<std::size_t>(l)];
+        out[o_r + static_cast<std::size_t>(l)] = y[o_r + static_cast<std::size_t>(l)] + hh[l] * acc;
+      }
     }
   }
 }
@@ -53,8 +60,9 @@ void dopri_error_sums(int n, int S, const double* y, const double* ynew, const d
   std::fill(err, err + S, 0.0);
   for (int r = 0; r < n; ++r) {
     const std::size_t o_r = static_cast<std::size_t>(r) * S;
+    for (int l0 = 0; l0 < S; l0 += kLanes)
 #pragma omp simd
-    for (int l = 0; l < S; ++l) {
+    for (int l = l0; l < l0 + kLanes; ++l) {
       const std::size_t i = o_r + static_cast<std::size_t>(l);
       const double e = hh[l] * (e1 * k0[i] + e3 * k2[i] + e4 * k3[i] + e5 * k4[i] + e6 * k5[i] + e7 * k6[i]);
       const double sc = atol + rtol * std::max(std::abs(y[i]), std::abs(ynew[i]));
