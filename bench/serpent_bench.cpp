@@ -1,6 +1,8 @@
 // The serpent: right-hand-side kernels (ns per lane), learner updates per second per backend and
 // batch size, thread scaling, cost against N, and one 15/315/30 learner to its limit cycle.
 // Items processed = lanes (kernels) or learner updates = boundary hits (everything else).
+// These learners use the library's defaults (corner_eps 1e-4), which no command runs; the CLI's
+// and the sweep's defaults are measured in serpent_defaults_bench.cpp.
 #include <benchmark/benchmark.h>
 
 #include <memory>

@@ -33,7 +33,7 @@ namespace {
 
 // How long each learner's greedy evaluation runs after learning.
 enum class Eval : int {
-  defaults = 0,  // the CLI's: post-convergence 10000, burn-in 200, eval 2000
+  defaults = 0,   // the CLI's: post-convergence 10000, burn-in 200, eval 2000
   short_cli = 1,  // `--post-hits 0 --eval-hits 1` (the burn-in of 200 stays), as docs/performance.md
   one_hit = 2,    // post 0, burn-in 0, eval 1: only for the lane scan, whose budget is learning hits
 };
