@@ -1,5 +1,7 @@
 #include "hybridlearn/core/flights.hpp"
 
+#include <limits>
+
 #include "hybridlearn/core/simd_target.hpp"
 
 #define HYBRIDLEARN_SIMD_NS simd_baseline
@@ -8,8 +10,8 @@
 
 #define HYBRIDLEARN_DECLARE_FLIGHTS(ns)                                                                      \
   namespace hybridlearn::ns {                                                                                \
-  void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down, \
-                             double* t);                                                                     \
+  void axis_flight_estimates(int axes, int k, const float* recip, const float* room_up, const float* room_down, \
+                             float* t);                                                                     \
   }
 #if HYBRIDLEARN_X86_TARGETS
 HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v3)
@@ -18,8 +20,14 @@ HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v4)
 
 namespace hybridlearn {
 
-void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down,
-                           double* t) {
+float flight_room(double room) {
+  if (!(room >= 1e-30)) return 0.0f;
+  if (room > 1e30) return std::numeric_limits<float>::infinity();
+  return static_cast<float>(room);
+}
+
+void axis_flight_estimates(int axes, int k, const float* recip, const float* room_up, const float* room_down,
+                           float* t) {
   switch (active_simd_target()) {
 #if HYBRIDLEARN_X86_TARGETS
     case SimdTarget::avx512: return simd_x86_64_v4::axis_flight_estimates(axes, k, recip, room_up, room_down, t);

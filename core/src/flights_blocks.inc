@@ -6,23 +6,23 @@
 
 namespace hybridlearn::HYBRIDLEARN_SIMD_NS {
 
-void axis_flight_estimates(int axes, int k, const float* __restrict recip, const double* __restrict room_up,
-                           const double* __restrict room_down, double* __restrict t) {
-  constexpr double kInf = std::numeric_limits<double>::infinity();
+void axis_flight_estimates(int axes, int k, const float* __restrict recip, const float* __restrict room_up,
+                           const float* __restrict room_down, float* __restrict t) {
+  constexpr float kInf = std::numeric_limits<float>::infinity();
 #pragma omp simd
   for (int a = 0; a < k; ++a) t[a] = kInf;
   for (int j = 0; j < axes; ++j) {
-    const double up = room_up[j], down = -room_down[j];
+    const float up = room_up[j], down = -room_down[j];
     const float* r = recip + static_cast<long>(j) * k;
 #pragma omp simd
     for (int a = 0; a < k; ++a) {
-      const double ra = r[a];
-      const double v = ra > 0.0 ? up * ra : ra < 0.0 ? down * ra : kInf;
+      const float ra = r[a];
+      const float v = ra > 0.0f ? up * ra : ra < 0.0f ? down * ra : kInf;
       t[a] = v < t[a] ? v : t[a];
     }
   }
 #pragma omp simd
-  for (int a = 0; a < k; ++a) t[a] = t[a] > 0.0 ? t[a] : 0.0;
+  for (int a = 0; a < k; ++a) t[a] = t[a] > 0.0f ? t[a] : 0.0f;
 }
 
 }  // namespace hybridlearn::HYBRIDLEARN_SIMD_NS

@@ -86,42 +86,54 @@ bool Learner::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
 // The touched-faces fallback (counted): of its controllers keep those whose flight to the next
 // crossing is at least half the longest any of them has (x_I moves linearly, so the time is
 // exact): the fallback may not point inward at every near face, but it must not make a vanishing
-// segment. The decisions are those of the exact flights (first_crossing) in every case.
+// segment. Every decision is that of the exact flights (first_crossing): with axis-aligned faces
+// the flights are estimated (core/flights.hpp) and computed exactly only where an estimate's
+// error interval straddles the longest flight or half of it.
 void Learner::keep_long_flights(LearnerBatch& b, int lane) {
   ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
   const int words = b.shape().words();
-  std::vector<double>& exact = gather_p_;  // exact flight of controller a, or -1 while unknown
-  exact.assign(static_cast<std::size_t>(b.shape().k), -1.0);
-  if (!b.axis_index().empty()) estimate_flights(b, lane);
-  auto flight = [&](int a) -> double {
-    double& t = exact[static_cast<std::size_t>(a)];
-    if (t < 0.0) t = first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)],
-                                    static_cast<std::size_t>(b.stride())).tau;
-    return t;
-  };
   const bool estimated = !b.axis_index().empty();
-  const double tol = kFlightEstimateTolerance;
-  // Bounds on each exact flight: the exact value once known, else the estimate's error interval.
-  auto lower = [&](int a) { return exact[a] >= 0.0 ? exact[a] : estimate_[a] * (1.0 - tol); };
-  auto upper = [&](int a) { return exact[a] >= 0.0 ? exact[a] : estimate_[a] * (1.0 + tol); };
-  if (!estimated)
-    for_each_bit(allowed_bits_.data(), 1, words, flight);
-  double at_least = 0.0;  // the longest flight is at least this
-  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) { at_least = std::max(at_least, lower(a)); });
-  double longest = 0.0;  // exact: only controllers that might be the longest need their flight
-  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-    if (upper(a) >= at_least) longest = std::max(longest, flight(a));
-  });
+  const double longest_at_least = estimated ? estimate_flights(b, lane) : exact_flights(b, lane);
+  const double tol = estimated ? kFlightEstimateTolerance : 0.0;
+  auto exact = [&](int a) {
+    return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
+  };
+  const double* t = flights_.data();
+  double longest = 0.0;  // exact; only controllers that may be the longest need their flight
+  const double cut = longest_at_least * (1.0 - tol);
+  for (int w = 0; w < words; ++w)
+    for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
+      const int a = w * 64 + __builtin_ctzll(m);
+      if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, tol > 0.0 ? exact(a) : t[a]);
+    }
   const double half = 0.5 * longest;
-  for_each_bit(allowed_bits_.data(), 1, words, [&](int a) {
-    const bool keep = lower(a) >= half ? true : upper(a) < half ? false : flight(a) >= half;
-    if (!keep) allowed_bits_[static_cast<std::size_t>(a / 64)] &= ~(std::uint64_t{1} << (a % 64));
-  });
+  for (int w = 0; w < words; ++w) {
+    std::uint64_t& bits = allowed_bits_[static_cast<std::size_t>(w)];
+    for (std::uint64_t m = bits; m; m &= m - 1) {
+      const int a = w * 64 + __builtin_ctzll(m);
+      const bool keep = t[a] * (1.0 - tol) >= half ? true : t[a] * (1.0 + tol) < half ? false : exact(a) >= half;
+      if (!keep) bits &= ~(std::uint64_t{1} << (a % 64));
+    }
+  }
 }
 
-// Axis-aligned faces and f_I = u: estimate_ (k) from the lane's cached reciprocals, with the
-// flights that an estimate cannot bound (flight_exact, or not a normal number) made exact.
-void Learner::estimate_flights(LearnerBatch& b, int lane) {
+// General faces: flights_[a] = the exact flight of every allowed a. Returns the longest.
+double Learner::exact_flights(LearnerBatch& b, int lane) {
+  const int m = b.shape().n_input;
+  flights_.resize(static_cast<std::size_t>(b.shape().k));
+  double longest = 0.0;
+  for_each_bit(allowed_bits_.data(), 1, b.shape().words(), [&](int a) {
+    const double t = first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], static_cast<std::size_t>(b.stride())).tau;
+    flights_[static_cast<std::size_t>(a)] = t;
+    longest = std::max(longest, t);
+  });
+  return longest;
+}
+
+// Axis-aligned faces and f_I = u: flights_[a] for every allowed a, within kFlightEstimateTolerance
+// of its exact flight (exact where an estimate cannot be bounded: flight_exact, or outside the
+// accepted range). Returns the largest of them.
+double Learner::estimate_flights(LearnerBatch& b, int lane) {
   const BatchShape& sh = b.shape();
   const int nI = sh.n_internal, k = sh.k;
   room_up_.assign(static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
@@ -135,16 +147,29 @@ void Learner::estimate_flights(LearnerBatch& b, int lane) {
     double& room = (sg > 0.0 ? room_up_ : room_down_)[static_cast<std::size_t>(j)];
     room = std::min(room, -g);
   }
+  room_f_.resize(2 * static_cast<std::size_t>(nI));
+  for (int j = 0; j < nI; ++j) {
+    room_f_[static_cast<std::size_t>(j)] = flight_room(room_up_[static_cast<std::size_t>(j)]);
+    room_f_[static_cast<std::size_t>(nI + j)] = flight_room(room_down_[static_cast<std::size_t>(j)]);
+  }
   estimate_.resize(static_cast<std::size_t>(k));
   const float* recip = &b.flight_recip[static_cast<std::size_t>(lane) * static_cast<std::size_t>(k) * static_cast<std::size_t>(sh.n_input)];
-  axis_flight_estimates(nI, k, recip, room_up_.data(), room_down_.data(), estimate_.data());
-  for_each_bit(allowed_bits_.data(), 1, sh.words(), [&](int a) {
-    const double e = estimate_[static_cast<std::size_t>(a)];
-    const bool odd = (b.flight_exact[b.at(a / 64, lane)] >> (a % 64)) & 1u;
-    if (odd || !(e >= 1e-280 && e < std::numeric_limits<double>::infinity()))
-      gather_p_[static_cast<std::size_t>(a)] =
-          first_crossing(b, lane, &b.controllers[b.at(a * sh.n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
-  });
+  axis_flight_estimates(nI, k, recip, room_f_.data(), room_f_.data() + nI, estimate_.data());
+  flights_.resize(static_cast<std::size_t>(k));
+  double longest = 0.0;
+  for (int w = 0; w < sh.words(); ++w) {
+    const std::uint64_t odd = b.flight_exact[b.at(w, lane)];
+    for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
+      const int a = w * 64 + __builtin_ctzll(m);
+      const float e = estimate_[static_cast<std::size_t>(a)];
+      double t = e;
+      if (((odd >> (a % 64)) & 1u) || !(e >= kFlightEstimateMin && e <= kFlightEstimateMax))
+        t = first_crossing(b, lane, &b.controllers[b.at(a * sh.n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
+      flights_[static_cast<std::size_t>(a)] = t;
+      longest = std::max(longest, t);
+    }
+  }
+  return longest;
 }
 
 // General flows, or no controller inward at every near face: the candidates' internal rates at

@@ -85,28 +85,33 @@ TEST(SimdTarget, SerpentKernelIdenticalAcrossFmaTargets) {
   }
 }
 
-// The estimates are within kFlightEstimateTolerance of the exact flights room / |u| (the
-// division first_crossing does), on every target, bit-identical across targets.
+// Accepted estimates are within kFlightEstimateTolerance of the exact flights room / |u| (the
+// division first_crossing does), on every target, bit-identical across targets; estimates that
+// cannot be bounded (a room closer than a float holds, all components zero) fall outside the
+// accepted range.
 TEST(SimdTarget, FlightEstimatesBoundTheExactFlights) {
   TargetGuard g;
   const int axes = 7, k = 45;
   Rng r(11, RngStream::instance);
   std::vector<double> up(axes), down(axes), u(static_cast<std::size_t>(axes) * k);
-  std::vector<float> recip(u.size());
+  std::vector<float> recip(u.size()), up_f(axes), down_f(axes);
   for (int j = 0; j < axes; ++j) {
     up[j] = r.uniform(0.0, 3.0);
-    down[j] = j == 2 ? -1e-9 : r.uniform(0.0, 3.0);  // one face a hair behind the state
+    down[j] = j == 2 ? -1e-9 : j == 4 ? 1e-35 : r.uniform(0.0, 3.0);  // behind a face; closer than a float holds
+    up_f[j] = flight_room(up[j]);
+    down_f[j] = flight_room(down[j]);
   }
   for (std::size_t i = 0; i < u.size(); ++i) {
     const double v = r.uniform(-1, 1);
     u[i] = i % 13 == 0 ? 0.0 : i % 17 == 0 ? v * 1e-20 : v;  // zeros and tiny components
     recip[i] = u[i] == 0.0 ? 0.0f : static_cast<float>(1.0 / u[i]);
   }
-  std::vector<double> first;
+  std::vector<float> first;
+  int accepted = 0, refused = 0;
   for (SimdTarget t : supported_simd_targets()) {
     set_simd_target(t);
-    std::vector<double> est(k);
-    axis_flight_estimates(axes, k, recip.data(), up.data(), down.data(), est.data());
+    std::vector<float> est(k);
+    axis_flight_estimates(axes, k, recip.data(), up_f.data(), down_f.data(), est.data());
     for (int a = 0; a < k; ++a) {
       double exact = std::numeric_limits<double>::infinity();
       for (int j = 0; j < axes; ++j) {
@@ -114,15 +119,21 @@ TEST(SimdTarget, FlightEstimatesBoundTheExactFlights) {
         if (v > 0.0) exact = std::min(exact, std::max(0.0, up[j] / v));
         if (v < 0.0) exact = std::min(exact, std::max(0.0, down[j] / -v));
       }
-      if (std::isinf(exact)) {
-        EXPECT_TRUE(std::isinf(est[a])) << a;
+      if (est[a] >= kFlightEstimateMin && est[a] <= kFlightEstimateMax) {
+        ++accepted;
+        EXPECT_LE(std::abs(est[a] - exact), 2e-7 * exact) << a;
       } else {
-        EXPECT_LE(std::abs(est[a] - exact), kFlightEstimateTolerance * 0.1 * exact) << a;
+        ++refused;  // the caller computes these exactly
       }
     }
     if (first.empty()) first = est;
-    for (int a = 0; a < k; ++a) EXPECT_EQ(std::bit_cast<std::uint64_t>(est[a]), std::bit_cast<std::uint64_t>(first[a]));
+    for (int a = 0; a < k; ++a) EXPECT_EQ(std::bit_cast<std::uint32_t>(est[a]), std::bit_cast<std::uint32_t>(first[a]));
   }
+  EXPECT_GT(accepted, 0);
+  EXPECT_GT(refused, 0);
+  EXPECT_EQ(flight_room(-1.0), 0.0f);
+  EXPECT_EQ(flight_room(1e-31), 0.0f);
+  EXPECT_TRUE(std::isinf(flight_room(1e31)));
 }
 
 // Whole serpent learners (corner rule at 0.1 included) give identical results on every FMA target.

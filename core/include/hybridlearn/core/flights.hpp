@@ -7,18 +7,25 @@
 // reciprocals, vectorised over controllers, and the caller makes the result exact (see below).
 namespace hybridlearn {
 
-// Relative error bound of axis_flight_estimates against the exact flights that first_crossing
-// computes (float reciprocals: 2^-24, then two double roundings; 1e-6 leaves a wide margin).
+// Relative error bound of an accepted estimate (kFlightEstimateMin <= t <= kFlightEstimateMax)
+// against the exact flight first_crossing computes: three float roundings (the reciprocal, the
+// room, the product), < 1.8e-7; 1e-6 leaves a wide margin.
 inline constexpr double kFlightEstimateTolerance = 1e-6;
+inline constexpr float kFlightEstimateMin = 1e-30f, kFlightEstimateMax = 1e30f;
 
-// For controllers a in [0, k): t[a] = max(0, min over j in [0, axes) of
+// Float rooms for axis_flight_estimates: room in [1e-30, 1e30] as float; smaller (the state on or
+// behind the face, or too close for a float) 0, larger +inf.
+float flight_room(double room);
+
+// For controllers a in [0, k), in float: t[a] = max(0, min over j in [0, axes) of
 //   room_up[j] * r[j*k + a]    where r > 0 (u_a(j) > 0, r = 1/u_a(j) as float),
 //   room_down[j] * -r[j*k + a] where r < 0;
-// axes with r == 0 do not count; +inf when none counts. Within kFlightEstimateTolerance
-// (relative) of the exact flight when every counted r came from 1e-30 <= |u| <= 1e30 and the
-// result is a normal number; the caller recomputes the others exactly.
-// Dispatched to the SIMD target (simd_target.hpp); every target gives the same bits (no fusion).
-void axis_flight_estimates(int axes, int k, const float* recip, const double* room_up, const double* room_down,
-                           double* t);
+// axes with r == 0 do not count; +inf when none counts. An estimate in [kFlightEstimateMin,
+// kFlightEstimateMax] is within kFlightEstimateTolerance (relative) of the exact flight when every
+// counted r came from 1e-30 <= |u| <= 1e30 and the rooms from flight_room; the caller computes
+// the others exactly. Dispatched to the SIMD target (simd_target.hpp); every target gives the
+// same bits (no fusion).
+void axis_flight_estimates(int axes, int k, const float* recip, const float* room_up, const float* room_down,
+                           float* t);
 
 }  // namespace hybridlearn

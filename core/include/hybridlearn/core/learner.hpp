@@ -74,7 +74,8 @@ class Learner final : public HitHandler {
   void allowed_controllers(LearnerBatch& b, int lane, int s);
   bool corner_by_bitsets(LearnerBatch& b, int lane, int s);
   void keep_long_flights(LearnerBatch& b, int lane);
-  void estimate_flights(LearnerBatch& b, int lane);
+  double estimate_flights(LearnerBatch& b, int lane);
+  double exact_flights(LearnerBatch& b, int lane);
   void corner_by_rates(LearnerBatch& b, int lane, int s);
   void candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand);
   TraceSink* trace_;
@@ -82,7 +83,8 @@ class Learner final : public HitHandler {
   std::vector<int> near_faces_;
   std::vector<std::uint64_t> allowed_bits_;
   bool allowed_full_ = true;
-  std::vector<double> room_up_, room_down_, estimate_;
+  std::vector<double> room_up_, room_down_, flights_;
+  std::vector<float> room_f_, estimate_;
   std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };
 
