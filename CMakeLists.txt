@@ -104,6 +104,11 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
 else()
   target_compile_definitions(hybridlearn_core PUBLIC HYBRIDLEARN_NO_X86_TARGETS)
 endif()
+# The flight estimates select between products: without -fno-trapping-math GCC will not compute
+# a product it might not need (it could raise a flag), and the loop stays scalar. Results are
+# the same either way (the option changes no rounding; nothing here reads the FP flags).
+set_property(SOURCE core/src/flights.cpp core/src/flights_x86_64_v3.cpp core/src/flights_x86_64_v4.cpp
+             APPEND PROPERTY COMPILE_OPTIONS -fno-trapping-math)
 if(HYBRIDLEARN_NATIVE)
   target_compile_definitions(hybridlearn_core PRIVATE HYBRIDLEARN_NATIVE_BUILD)
 endif()

@@ -298,7 +298,8 @@ void LearnerBatch::rebuild_flight_cache(int lane) {
     for (int j = 0; j < m; ++j) {
       const double u = controllers[at(a * m + j, lane)];
       const bool fits = std::abs(u) >= 1e-30 && std::abs(u) <= 1e30;
-      r[static_cast<std::size_t>(j) * k + a] = fits ? static_cast<float>(1.0 / u) : 0.0f;
+      // NaN where there is no reciprocal to use: the estimate's `v < t` then ignores the axis.
+      r[static_cast<std::size_t>(j) * k + a] = fits ? static_cast<float>(1.0 / u) : std::numeric_limits<float>::quiet_NaN();
       if (!fits && u != 0.0) flight_exact[at(a / 64, lane)] |= std::uint64_t{1} << (a % 64);
     }
 }

@@ -16,8 +16,9 @@ void axis_flight_estimates(int axes, int k, const float* __restrict recip, const
     const float* r = recip + static_cast<long>(j) * k;
 #pragma omp simd
     for (int a = 0; a < k; ++a) {
-      const float ra = r[a];
-      const float v = ra > 0.0f ? up * ra : ra < 0.0f ? down * ra : kInf;
+      // r is NaN where u_a(j) = 0: both products are NaN, and `v < t` ignores them.
+      const float ra = r[a], pu = up * ra, pd = down * ra;
+      const float v = ra > 0.0f ? pu : pd;
       t[a] = v < t[a] ? v : t[a];
     }
   }

@@ -104,7 +104,7 @@ TEST(SimdTarget, FlightEstimatesBoundTheExactFlights) {
   for (std::size_t i = 0; i < u.size(); ++i) {
     const double v = r.uniform(-1, 1);
     u[i] = i % 13 == 0 ? 0.0 : i % 17 == 0 ? v * 1e-20 : v;  // zeros and tiny components
-    recip[i] = u[i] == 0.0 ? 0.0f : static_cast<float>(1.0 / u[i]);
+    recip[i] = u[i] == 0.0 ? std::numeric_limits<float>::quiet_NaN() : static_cast<float>(1.0 / u[i]);
   }
   std::vector<float> first;
   int accepted = 0, refused = 0;

@@ -97,7 +97,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(inward_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a < 0 (f_I = u only)") \
   /* lane-major, unlike the rest: lane l's k*m floats are [l*k*m, (l+1)*k*m), so one lane's flights scan  \
      contiguous memory (core/flights.hpp). Filled for f_I = u with axis-aligned faces only. */            \
-  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), 0 if u_a(j) = 0 or outside 1e+-30") \
+  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
   X(flight_exact, std::uint64_t, s.words(), 0, cache, "(words) controllers with a component outside 1e+-30: flights exact") \
   X(vmax, double, s.states(), 0.0, cache, "(eta+1) V(s) = max over E(s) of Q(s, .)")                          \
   X(varg, std::int32_t, s.states(), 0, cache, "(eta+1) its argmax (lowest index on ties)")                   \

@@ -20,7 +20,7 @@ float flight_room(double room);
 // For controllers a in [0, k), in float: t[a] = max(0, min over j in [0, axes) of
 //   room_up[j] * r[j*k + a]    where r > 0 (u_a(j) > 0, r = 1/u_a(j) as float),
 //   room_down[j] * -r[j*k + a] where r < 0;
-// axes with r == 0 do not count; +inf when none counts. An estimate in [kFlightEstimateMin,
+// axes with r = NaN (u_a(j) = 0, or no float reciprocal) do not count; +inf when none counts. An estimate in [kFlightEstimateMin,
 // kFlightEstimateMax] is within kFlightEstimateTolerance (relative) of the exact flight when every
 // counted r came from 1e-30 <= |u| <= 1e30 and the rooms from flight_room; the caller computes
 // the others exactly. Dispatched to the SIMD target (simd_target.hpp); every target gives the
