@@ -324,7 +324,16 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
   const int no = sh.n_ode(), m = sh.n_input, np = sh.n_params;
   const int nh = static_cast<int>(lanes.size());
   if (nh == 0) return;
-  // Rates at the crossings (one flow call for all of them): they give the probe's dR / dp.
+  // Rates at the crossings (one flow call for all of them): they give the probe's dR / dp. When
+  // a compact call would cost as many blocks of lanes as the whole batch, the whole batch's flow
+  // in place, without the gathers (a lane's rate is the same either way).
+  const int S = b.stride();
+  if (padded_lanes(nh) >= S) {
+    hit_rates_.resize(static_cast<std::size_t>(no) * static_cast<std::size_t>(S));
+    b.system().flow(S, S, b.x.data(), b.u.data(), np ? b.sys_params.data() : nullptr, hit_rates_.data());
+    for (int l : lanes) process(b, l, hit_rates_.data() + l, static_cast<std::size_t>(S));
+    return;
+  }
   gather_x_.resize(static_cast<std::size_t>(no) * nh);
   gather_u_.resize(static_cast<std::size_t>(m) * nh);
   gather_p_.assign(static_cast<std::size_t>(std::max(1, np)) * nh, 0.0);

@@ -63,8 +63,10 @@ BatchedDopriIntegrator::~BatchedDopriIntegrator() = default;
 
 void BatchedDopriIntegrator::begin(const LearnerBatch& b) { w_->resize(b); }
 
-// First step of each new segment, and k1 = f(y) (one compact flow call for just these lanes, so
-// the batch pays nothing for lanes in mid-segment).
+// First step of each new segment, and k1 = f(y): one flow call for just these lanes, compacted,
+// so the batch pays nothing for lanes in mid-segment; or, when the compact call would cost as
+// many blocks of lanes as the whole batch (small batches), the flow of the whole batch in place,
+// without the gathers. A lane's rate is the same either way (HybridSystem::flow is lanewise).
 void BatchedDopriIntegrator::start_segments(LearnerBatch& b, const SegmentPlan&, std::span<const int> lanes,
                                             StepReport& r) {
   Work& w = *w_;
@@ -74,13 +76,21 @@ void BatchedDopriIntegrator::start_segments(LearnerBatch& b, const SegmentPlan&,
     if (!(w.h[L] > 0.0)) w.h[L] = options_.h_init;
   }
   const int n = w.n, S = w.S, nc = static_cast<int>(lanes.size()), C = padded_lanes(nc);
-  gather_lanes(b.x.data(), n, S, lanes, C, w.cx.data());  // padded with a real lane
-  gather_lanes(b.u.data(), w.m, S, lanes, C, w.cu.data());
-  gather_lanes(b.sys_params.data(), w.np, S, lanes, C, w.cp.data());
-  w.sys->flow(C, C, w.cx.data(), w.cu.data(), w.np ? w.cp.data() : nullptr, w.cdx.data());
+  const double* params = w.np ? b.sys_params.data() : nullptr;
+  const bool whole = C >= S;
+  if (whole) {
+    w.sys->flow(S, S, b.x.data(), b.u.data(), params, w.cdx.data());
+  } else {
+    gather_lanes(b.x.data(), n, S, lanes, C, w.cx.data());  // padded with a real lane
+    gather_lanes(b.u.data(), w.m, S, lanes, C, w.cu.data());
+    gather_lanes(b.sys_params.data(), w.np, S, lanes, C, w.cp.data());
+    w.sys->flow(C, C, w.cx.data(), w.cu.data(), w.np ? w.cp.data() : nullptr, w.cdx.data());
+  }
+  const int cols = whole ? S : C;
   for (int c = 0; c < nc; ++c) {
     const int l = lanes[static_cast<std::size_t>(c)];
-    for (int row = 0; row < n; ++row) w.k[0][b.at(row, l)] = w.cdx[static_cast<std::size_t>(row) * C + c];
+    const std::size_t col = static_cast<std::size_t>(whole ? l : c);
+    for (int row = 0; row < n; ++row) w.k[0][b.at(row, l)] = w.cdx[static_cast<std::size_t>(row) * cols + col];
     ++r.rhs_evals[static_cast<std::size_t>(l)];
   }
 }

@@ -46,6 +46,8 @@ class HybridSystem {
 
   // dx/dt for lanes [0, lanes): x (n_ode x stride), u (n_input x stride),
   // params (n_params x stride, may be null when n_params() == 0), dx (n_ode x stride).
+  // Lanewise and pure: a lane's dx depends only on its own columns, bit for bit, wherever the
+  // lane sits (callers pass whole batches or compacted subsets, and expect the same numbers).
   virtual void flow(int lanes, int stride, const double* x, const double* u, const double* params,
                     double* dx) const = 0;
 
