@@ -99,19 +99,29 @@ void Learner::keep_long_flights(LearnerBatch& b, int lane) {
     return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
   };
   const double* t = flights_.data();
-  double longest = 0.0;  // exact; only controllers that may be the longest need their flight
+  // The longest flight: exactly only if some controller's keep/drop needs it. Bounds first.
   const double cut = longest_at_least * (1.0 - tol);
-  for (int w = 0; w < words; ++w)
-    for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
-      const int a = w * 64 + __builtin_ctzll(m);
-      if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, tol > 0.0 ? exact(a) : t[a]);
-    }
-  const double half = 0.5 * longest;
+  double longest = -1.0;  // unknown
+  auto exact_longest = [&] {
+    if (longest >= 0.0) return longest;
+    longest = 0.0;
+    for (int w = 0; w < words; ++w)
+      for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
+        const int a = w * 64 + __builtin_ctzll(m);
+        if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, tol > 0.0 ? exact(a) : t[a]);
+      }
+    return longest;
+  };
+  // Half the longest lies in [half_lo, half_hi] (one point for exact flights).
+  const double half_lo = 0.5 * cut, half_hi = 0.5 * longest_at_least * (1.0 + tol);
   for (int w = 0; w < words; ++w) {
     std::uint64_t& bits = allowed_bits_[static_cast<std::size_t>(w)];
     for (std::uint64_t m = bits; m; m &= m - 1) {
       const int a = w * 64 + __builtin_ctzll(m);
-      const bool keep = t[a] * (1.0 - tol) >= half ? true : t[a] * (1.0 + tol) < half ? false : exact(a) >= half;
+      bool keep;
+      if (t[a] * (1.0 - tol) >= half_hi) keep = true;
+      else if (t[a] * (1.0 + tol) < half_lo) keep = false;
+      else keep = (tol > 0.0 ? exact(a) : t[a]) >= 0.5 * exact_longest();
       if (!keep) bits &= ~(std::uint64_t{1} << (a % 64));
     }
   }
