@@ -277,9 +277,20 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
   const int nI = sh.n_internal, m = sh.n_input;
   for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
   bool any = false;
+  // One nonzero normal component (an axis-aligned face): the dot is that one product, the same
+  // sign as the full sum (whose other terms are +-0), in O(k) instead of O(k n_I).
+  int only = -1, nonzero = 0;
+  for (int j = 0; j < nI; ++j)
+    if (b.normals[b.at(face * nI + j, lane)] != 0.0) {
+      ++nonzero;
+      only = j;
+    }
   for (int a = 0; a < sh.k; ++a) {
     double dot = 0.0;
-    for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
+    if (nonzero == 1)
+      dot = b.normals[b.at(face * nI + only, lane)] * b.controllers[b.at(a * m + only, lane)];
+    else
+      for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
     if (dot < 0.0) {
       bits[static_cast<std::size_t>(a / 64) * bits_stride] |= std::uint64_t{1} << (a % 64);
       any = true;

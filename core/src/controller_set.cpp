@@ -75,9 +75,20 @@ ValidSets valid_controller_sets(const HybridSystem& sys, const BoundarySet& b, c
 
   if (sys.internal_rate_is_input()) {
     if (m != n) throw ValidationError("system", "internal_rate_is_input() needs m = n_I");
-    for (int i = 0; i < eta; ++i)
-      for (int a = 0; a < k; ++a)
-        v.mask[static_cast<std::size_t>(i + 1) * k + a] = b.normals.row(i).dot(c.inputs.row(a)) < 0.0 ? 1 : 0;
+    for (int i = 0; i < eta; ++i) {
+      // A face with one nonzero normal component j (axis-aligned): d_i . u_a is that one product
+      // (the other terms are +-0 and change neither a nonzero sum nor its sign test), O(k) not O(k n).
+      int only = -1, nonzero = 0;
+      for (int j = 0; j < n; ++j)
+        if (b.normals(i, j) != 0.0) {
+          ++nonzero;
+          only = j;
+        }
+      for (int a = 0; a < k; ++a) {
+        const double dot = nonzero == 1 ? b.normals(i, only) * c.inputs(a, only) : b.normals.row(i).dot(c.inputs.row(a));
+        v.mask[static_cast<std::size_t>(i + 1) * k + a] = dot < 0.0 ? 1 : 0;
+      }
+    }
   } else {
     // d_i . f_I(x, u_a) < 0 on sample points of face i (x_E = 0: f_I does not depend on it).
     const int no = sys.n_ode();
