@@ -12,6 +12,7 @@
 //   bytes_per_learner  a batch's buffers (HYBRIDLEARN_BATCH_BUFFERS + tuning) / its lanes
 #include <benchmark/benchmark.h>
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,6 +31,14 @@
 namespace hl = hybridlearn;
 
 namespace {
+
+// What cli/main.cpp sets before any work (batch buffers stay in a heap that is kept), so the
+// library-level runs here pay what `hybridlearn train` and `sweep` pay.
+const bool kCliMallocSettings = [] {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  return true;
+}();
 
 // How long each learner's greedy evaluation runs after learning.
 enum class Eval : int {
@@ -155,26 +164,39 @@ BENCHMARK(BM_SerpentCliDefaultsLinks)
     ->Arg(5)->Arg(15)->Arg(30)->Arg(60)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
-// Item 3. Lane scaling at a bounded total: about 1e5 learning updates per run (at least 10 per
-// learner: 16384 lanes run 1.6e5) and a one-hit evaluation, whose default 2200 hits would multiply
-// the large batches' work by up to 200. Each learner's set-up (problem draw, validation, buffers)
-// costs about as much as 20 updates, so from 1024 lanes on it is a visible part of the rate: what a
-// run of many short learners pays. args: lanes, threads.
-long lane_scan_hits(int lanes) { return std::max(10L, 100000L / lanes); }
+// Item 3. Lane scan: L learners (trials) of 200 learning hits each and a one-hit evaluation,
+// batch 8 as the CLI. Each learner's set-up (problem draw, validation, buffers, ~3 ms at N = 15)
+// is part of the rate, as in a run of many short learners; 200 hits keep it a minor part. The
+// default evaluation (2200 hits) would multiply the work by 11. args: lanes, threads.
+constexpr long kLaneScanHits = 200;
 
 void BM_SerpentCliDefaultsLanes(benchmark::State& st) {
   const int lanes = static_cast<int>(st.range(0)), threads = static_cast<int>(st.range(1));
-  run_train(st, train_config(15, lane_scan_hits(lanes), Eval::one_hit, lanes), threads);
+  run_train(st, train_config(15, kLaneScanHits, Eval::one_hit, lanes), threads);
 }
 BENCHMARK(BM_SerpentCliDefaultsLanes)
     ->ArgNames({"lanes", "threads"})
     ->ArgsProduct({{8, 64, 1024}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
-// The large batches once each (seconds per run).
+// The large runs once each (tens of seconds).
 BENCHMARK(BM_SerpentCliDefaultsLanes)
     ->ArgNames({"lanes", "threads"})
     ->ArgsProduct({{4096, 16384}, {1, 2}})
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1);
+
+// The SoA batch width (`--batch B`): 1024 learners of 200 hits in batches of B lanes, one
+// thread. Wider batches fill the kernel's blocks at every restart but hold B learners' tables
+// (~0.5 MB each at N = 15) at once. args: batch.
+void BM_SerpentCliDefaultsBatch(benchmark::State& st) {
+  const int batch = static_cast<int>(st.range(0));
+  hl::SweepConfig c = train_config(15, kLaneScanHits, Eval::one_hit, 1024);
+  c.batch = batch;
+  run_train(st, c, 1);
+}
+BENCHMARK(BM_SerpentCliDefaultsBatch)
+    ->ArgNames({"batch"})
+    ->Arg(8)->Arg(64)->Arg(1024)
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // Item 4. A whole `hybridlearn sweep`: parse, run and write results.csv + manifest.json (atomic
 // writes, fsync) into a fresh directory. Serpent defaults except the learning budget; 2 x 8

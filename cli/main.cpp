@@ -1,6 +1,8 @@
 // hybridlearn: the command-line front end. Each subcommand parses its flags (CLI11), builds the
 // learners' problems, runs them, and prints a summary. Errors in the input exit with status 2 and
 // a message naming the flag or value at fault.
+#include <malloc.h>
+
 #include <cstdio>
 #include <string>
 
@@ -33,6 +35,11 @@ std::string version_text() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A batch's buffers (tens of MB for wide batches or large N) are freed and allocated again for
+  // every batch; above glibc's mmap threshold each round trip is fresh pages and a page fault per
+  // 4 KiB. Keep them in the heap and keep the heap: the next batch reuses warm memory.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
   CLI::App app{"hybridlearn: learn switching policies and decision boundaries of hybrid robots\n"
                "(O'Flaherty & Egerstedt, \"Low-Dimensional Learning for Complex Robots\")"};
   app.require_subcommand(1);

@@ -5,7 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <span>
 #include <vector>
+
+#include "hybridlearn/core/aligned.hpp"
 
 namespace hybridlearn {
 
@@ -25,6 +28,25 @@ constexpr double d1 = -12715105075.0 / 11282082432.0, d3 = 87487479700.0 / 32700
                  d4 = -10690763975.0 / 1880347072.0, d5 = 701980252875.0 / 199316789632.0,
                  d6 = -1453857185.0 / 822651844.0, d7 = 69997945.0 / 29380423.0;
 
+// Calls f(c0, cols) for each maximal run of kLanePad-lane blocks (of a batch of stride S) that
+// holds one of `lanes` (ascending or not).
+template <class F>
+void for_each_block_run(std::span<const int> lanes, int S, std::vector<char>& used, F&& f) {
+  const int blocks = S / kLanePad;
+  used.assign(static_cast<std::size_t>(blocks), 0);
+  for (int l : lanes) used[static_cast<std::size_t>(l / kLanePad)] = 1;
+  for (int b = 0; b < blocks;) {
+    if (!used[static_cast<std::size_t>(b)]) {
+      ++b;
+      continue;
+    }
+    int e = b;
+    while (e < blocks && used[static_cast<std::size_t>(e)]) ++e;
+    f(b * kLanePad, (e - b) * kLanePad);
+    b = e;
+  }
+}
+
 }  // namespace
 
 // Per-run scratch: seven stages and two state buffers, (n_ode x stride) each.
@@ -37,6 +59,7 @@ struct BatchedDopriIntegrator::Work {
   AlignedVector<double> y0, k1;  // the last accepted step's start, for dense output
   // compact scratch for recomputing k1 of lanes that start a new segment
   AlignedVector<double> cx, cu, cp, cdx;
+  std::vector<char> used_blocks;  // step(): blocks of kLanePad lanes with a stepping lane
   void resize(const LearnerBatch& b) {
     const BatchShape& sh = b.shape();
     sys = &b.system();
@@ -102,22 +125,28 @@ void BatchedDopriIntegrator::step(LearnerBatch& b, const SegmentPlan& plan, std:
     const auto L = static_cast<std::size_t>(l);
     w.hh[L] = std::min(w.h[L], plan.t_end[L] - b.t[L]);
   }
-  stages(b);
-  error_norms(b);
+  // Only the blocks of kLanePad lanes that hold a stepping lane: lanes that finished early (or
+  // wait at a hit) would otherwise cost the whole batch's width until the last lane is done.
+  for_each_block_run(lanes, w.S, w.used_blocks, [&](int c0, int cols) {
+    stages(b, c0, cols);
+    error_norms(b, c0, cols);
+  });
   for (int l : lanes) finish_step(b, plan, l, r);
 }
 
-// k2..k7 and the 5th-order solution ynew, each stage one flow call over the whole batch.
-void BatchedDopriIntegrator::stages(LearnerBatch& b) {
+// k2..k7 and the 5th-order solution ynew for columns [c0, c0 + cols), each stage one flow call.
+void BatchedDopriIntegrator::stages(LearnerBatch& b, int c0, int cols) {
   Work& w = *w_;
   const int n = w.n, S = w.S;
-  const double *y = b.x.data(), *hh = w.hh.data();
+  const auto o = static_cast<std::size_t>(c0);
+  const double *y = b.x.data() + o, *hh = w.hh.data() + o;
   std::array<const double*, 7> k;
-  for (std::size_t j = 0; j < 7; ++j) k[j] = w.k[j].data();
-  auto f = [&](const double* x, double* dx) { w.sys->flow(S, S, x, b.u.data(), w.np ? b.sys_params.data() : nullptr, dx); };
+  for (std::size_t j = 0; j < 7; ++j) k[j] = w.k[j].data() + o;
+  const double* params = w.np ? b.sys_params.data() + o : nullptr;
+  auto f = [&](const double* x, double* dx) { w.sys->flow(cols, S, x, b.u.data() + o, params, dx); };
   auto stage = [&](const auto& ks, const auto& a, int out) {
-    dopri_combine(static_cast<int>(ks.size()), n, S, y, hh, ks.data(), a.data(), w.ytmp.data());
-    f(w.ytmp.data(), w.k[static_cast<std::size_t>(out)].data());
+    dopri_combine(static_cast<int>(ks.size()), n, S, cols, y, hh, ks.data(), a.data(), w.ytmp.data() + o);
+    f(w.ytmp.data() + o, w.k[static_cast<std::size_t>(out)].data() + o);
   };
   using P = const double*;
   stage(std::array<P, 1>{k[0]}, std::array{a21}, 1);
@@ -125,20 +154,20 @@ void BatchedDopriIntegrator::stages(LearnerBatch& b) {
   stage(std::array<P, 3>{k[0], k[1], k[2]}, std::array{a41, a42, a43}, 3);
   stage(std::array<P, 4>{k[0], k[1], k[2], k[3]}, std::array{a51, a52, a53, a54}, 4);
   stage(std::array<P, 5>{k[0], k[1], k[2], k[3], k[4]}, std::array{a61, a62, a63, a64, a65}, 5);
-  dopri_combine(5, n, S, y, hh, std::array<P, 5>{k[0], k[2], k[3], k[4], k[5]}.data(),
-                std::array{a71, a73, a74, a75, a76}.data(), w.ynew.data());
-  f(w.ynew.data(), w.k[6].data());
+  dopri_combine(5, n, S, cols, y, hh, std::array<P, 5>{k[0], k[2], k[3], k[4], k[5]}.data(),
+                std::array{a71, a73, a74, a75, a76}.data(), w.ynew.data() + o);
+  f(w.ynew.data() + o, w.k[6].data() + o);
 }
 
-// Per-lane sum of squares of the scaled error of the embedded 4th-order solution.
-void BatchedDopriIntegrator::error_norms(const LearnerBatch& b) {
+// Per-lane sum of squares of the scaled error of the embedded 4th-order solution, columns
+// [c0, c0 + cols).
+void BatchedDopriIntegrator::error_norms(const LearnerBatch& b, int c0, int cols) {
   Work& w = *w_;
-  const int n = w.n, S = w.S;
-  const double *y = b.x.data(), *hh = w.hh.data();
-  const double *k0 = w.k[0].data(), *k2 = w.k[2].data(), *k3 = w.k[3].data(), *k4 = w.k[4].data(),
-               *k5 = w.k[5].data(), *k6 = w.k[6].data();
-  dopri_error_sums(n, S, y, w.ynew.data(), hh, std::array<const double*, 6>{k0, k2, k3, k4, k5, k6}.data(),
-                   options_.atol, options_.rtol, w.err.data());
+  const auto o = static_cast<std::size_t>(c0);
+  std::array<const double*, 6> k;
+  for (std::size_t j = 0; j < 6; ++j) k[j] = w.k[j == 0 ? 0 : j + 1].data() + o;  // k1, k3 .. k7
+  dopri_error_sums(w.n, w.S, cols, b.x.data() + o, w.ynew.data() + o, w.hh.data() + o, k.data(), options_.atol,
+                   options_.rtol, w.err.data() + o);
 }
 
 // One lane's verdict on its step: failure, acceptance (and the next step size) or rejection.

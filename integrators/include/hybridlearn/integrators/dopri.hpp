@@ -34,8 +34,8 @@ class BatchedDopriIntegrator final : public SimulatedIntegrator {
 
  private:
   struct Work;
-  void stages(LearnerBatch& b);
-  void error_norms(const LearnerBatch& b);
+  void stages(LearnerBatch& b, int c0, int cols);
+  void error_norms(const LearnerBatch& b, int c0, int cols);
   void finish_step(LearnerBatch& b, const SegmentPlan& plan, int lane, StepReport& r);
   void accept(LearnerBatch& b, const SegmentPlan& plan, int lane, double err, StepReport& r);
 
