@@ -340,9 +340,11 @@ MergeSummary merge_sweeps(const std::vector<std::string>& dirs_in, const std::st
   std::set<int> shard_seen;
   std::map<int, std::string> rows;
   nlohmann::json sources = nlohmann::json::array();
+  std::set<std::string> simd;  // shards on CPUs of different SIMD targets: say so (rows may differ)
   for (const std::string& d : dirs) {
     const std::string man = d + "/manifest.json";
     const nlohmann::json m = read_json(man);
+    if (m.contains("simd_target") && m["simd_target"].is_string()) simd.insert(m["simd_target"].get<std::string>());
     const auto h = json_get<std::string>(m, "config_hash", man);
     const auto hd = json_get<std::string>(m, "results_header", man);
     const int lt = json_get<int>(m, "learners_total", man);
@@ -391,6 +393,11 @@ MergeSummary merge_sweeps(const std::vector<std::string>& dirs_in, const std::st
   m["shard"] = {{"index", 0}, {"count", 1}};
   m["learners_in_shard"] = total;
   m["merged_from"] = sources;
+  if (simd.size() > 1) {
+    std::string all;
+    for (const auto& t : simd) all += (all.empty() ? "" : ", ") + t;
+    m["simd_target"] = "mixed: " + all;
+  }
   m["updated"] = utc_now();
   m["status"] = "complete";
   m.erase("totals");

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include "hybridlearn/core/simd_target.hpp"
+
 #include <unistd.h>
 
 #include <atomic>
@@ -152,6 +154,24 @@ TEST_F(SweepRunner, ShardsMergeIntoTheUnshardedRun) {
   EXPECT_EQ(m.shards, 3);
   EXPECT_EQ(m.learners, 20);
   EXPECT_EQ(slurp(d + "/results.csv"), *reference_);
+}
+
+// Each manifest names the SIMD target the kernels ran; a merge of shards that ran on different
+// targets (whose serpent rows may differ in the last bits) says so instead of naming the first.
+TEST_F(SweepRunner, ManifestNamesTheSimdTargetAndAMixedMergeSaysSo) {
+  const std::string d = fresh_dir("simd");
+  for (int i = 0; i < 2; ++i) run(*config_, d, 1, 0, false, {i, 2});
+  const std::string m0 = d + "/shard-0-of-2/manifest.json";
+  const std::string own = std::string(to_string(active_simd_target()));
+  std::string text = slurp(m0);
+  ASSERT_NE(text.find("\"simd_target\": \"" + own + "\""), std::string::npos) << text;
+  const std::string other = own == "baseline" ? "avx512" : "baseline";
+  text.replace(text.find("\"simd_target\": \"" + own + "\""), 17 + own.size(), "\"simd_target\": \"" + other + "\"");
+  std::ofstream(m0) << text;
+  merge_sweeps({d}, d + "/out");
+  const std::string merged = slurp(d + "/out/manifest.json");
+  const std::string a = std::min(own, other), b = std::max(own, other);
+  EXPECT_NE(merged.find("\"simd_target\": \"mixed: " + a + ", " + b + "\""), std::string::npos) << merged;
 }
 
 TEST_F(SweepRunner, MergeRefusesShardsThatDoNotFit) {
