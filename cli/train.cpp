@@ -49,7 +49,7 @@ SweepConfig train_config(const TrainOptions& o) {
 }
 
 struct Tally {
-  std::vector<double> iters, rates, pct, pct_bound;
+  std::vector<double> iters, steady_iters, rates, pct, pct_bound;
   int failed = 0, not_conv = 0;
   long hits = 0, steps = 0, rhs = 0;
 };
@@ -59,6 +59,7 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
                        Tally& t) {
   std::string line = r.converged ? "converged after " + std::to_string(r.iterations) + " iterations"
                                  : "not converged within " + std::to_string(p.max_hits) + " hits";
+  line += r.steady ? ", steady from hit " + std::to_string(r.steady_iterations) : ", not steady";
   char buf[256];
   std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
   line += buf;
@@ -84,9 +85,10 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
 }
 
 void print_summary(const Tally& t, int trials, bool cm_per_s, const std::vector<ReferenceRate>& refs) {
-  std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %d failed; "
-              "greedy rate %.4f +- %.4f",
-              trials, t.iters.size(), mean_of(t.iters), t.not_conv, t.failed, mean_of(t.rates), std_of(t.rates));
+  std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %zu steady (mean from hit %.0f), "
+              "%d failed; greedy rate %.4f +- %.4f",
+              trials, t.iters.size(), mean_of(t.iters), t.not_conv, t.steady_iters.size(), mean_of(t.steady_iters),
+              t.failed, mean_of(t.rates), std_of(t.rates));
   if (cm_per_s)
     std::printf(" m/s = %.3f +- %.3f cm/s; %% of the %s %.1f +- %.1f", 100.0 * mean_of(t.rates), 100.0 * std_of(t.rates),
                 refs[0].name.c_str(), mean_of(t.pct), std_of(t.pct));
@@ -170,6 +172,7 @@ int run_train(const TrainOptions& o) {
     }
     if (r.converged) t.iters.push_back(static_cast<double>(r.iterations));
     else ++t.not_conv;
+    if (r.steady) t.steady_iters.push_back(static_cast<double>(r.steady_iterations));
     t.rates.push_back(r.greedy_rate);
     const std::string line = trial_line(r, p, refs, cm_per_s, t);
     if (c.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, seed, line.c_str());

@@ -289,10 +289,11 @@ def fig5(d, figdir, tables, window=2000):
     plt.close(fig)
     last = [p for h, p in zip(wh, prog) if h > hit[-1] - 20000]
     tables.append(("Fig. 5 learner (serpent, N = 15)", [
-        "| seed | converged | iterations | learning hits | explore hits | greedy rate | "
-        "mean progress per update, last 2·10⁴ | wall s |",
-        "|---|---|---|---|---|---|---|---|",
-        f"| {r0['seed']} | {r0['converged']} | {r0['iterations'] or '—'} | {r0['learning_hits']} | "
+        "| seed | periodic (converged) | iterations | steady | steady from hit | learning hits | explore hits | "
+        "greedy rate | mean progress per update, last 2·10⁴ | wall s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| {r0['seed']} | {r0['converged']} | {r0['iterations'] or '—'} | {r0.get('steady', '—')} | "
+        f"{r0.get('steady_iterations') or '—'} | {r0['learning_hits']} | "
         f"{r0['explore_hits']} | {greedy:.3f} | {statistics.fmean(last) if last else float('nan'):.4f} | "
         f"{float(r0['wall_s']):.1f} |"]))
 
@@ -303,9 +304,9 @@ def serpent_sweep(d, figdir, tables):
     rows = read_results(d)
     pts = group_by_point(rows)
     ns = [int(p[0]["system.links"]) for p in pts]
-    lines = ["| N | k | boundaries | seeds | converged | failed | greedy rate, mean ± sd (min … max) | "
-             "forward (> 0) | wall s per learner |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| N | k | boundaries | seeds | periodic (converged) | steady | failed | "
+             "greedy rate, mean ± sd (min … max) | forward (> 0) | wall s per learner |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
     means, sds, costs = [], [], []
     for n, p in zip(ns, pts):
@@ -319,7 +320,8 @@ def serpent_sweep(d, figdir, tables):
         jit = [n + 0.25 * n * ((i / max(1, len(g) - 1)) - 0.5) * 0.3 for i in range(len(g))]
         a1.plot(jit, g, "o", color="tab:blue", ms=3, alpha=0.6, label="one seed" if n == ns[0] else None)
         conv = sum(1 for r in p if r["converged"] == "1")
-        lines.append(f"| {n} | {21 * n} | {2 * n} | {len(p)} | {conv} | {len(p) - len(ok)} | "
+        steady = sum(1 for r in p if r.get("steady") == "1") if "steady" in p[0] else "—"
+        lines.append(f"| {n} | {21 * n} | {2 * n} | {len(p)} | {conv} | {steady} | {len(p) - len(ok)} | "
                      f"{m:.3f} ± {s:.3f} ({min(g):.3f} … {max(g):.3f}) | {sum(1 for v in g if v > 0)} / {len(g)} | "
                      f"{c:.1f} |")
     a1.errorbar(ns, means, yerr=sds, fmt="s-", color="k", capsize=4, label="mean ± sd")

@@ -9,6 +9,7 @@ add_executable(hybridlearn_tests
   core/rng_test.cpp
   core/schema_test.cpp
   core/simd_target_test.cpp
+  core/steady_test.cpp
   systems/registry_test.cpp
   systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp
@@ -47,7 +48,7 @@ function(cli_fails name regex)
   add_test(NAME cli.${name}.exit COMMAND ${HL} ${ARGN})
   set_tests_properties(cli.${name}.exit PROPERTIES WILL_FAIL TRUE)
 endfunction()
-cli_test(train_default "converged after [0-9]+ iterations; greedy rate" train)
+cli_test(train_default "converged after [0-9]+ iterations, steady from hit [0-9]+; greedy rate" train)
 cli_test(train_serpent "system=serpent links=3 .*greedy rate" train --system serpent --links 3 --max-hits 3000 --post-hits 100)
 cli_test(train_scooter "system=scooter direction=forward .*greedy rate .* cm/s" train --system scooter --max-hits 3000 --post-hits 100)
 cli_test(train_scooter_backward "system=scooter direction=backward .*greedy rate" train --system scooter --direction backward --max-hits 3000 --post-hits 100)

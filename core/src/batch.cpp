@@ -207,6 +207,8 @@ void LearnerBatch::fill_result(int lane) {
   r.tune_accepted = tune.accepted[L];
   r.tune_rate = tune.base[L];
   r.tune_start = tune.start[L];
+  r.steady = steady_at[L] >= 0;
+  r.steady_iterations = steady_at[L];
 }
 
 void LearnerBatch::fail_lane(int lane, std::string reason) {

@@ -43,7 +43,8 @@ void result_fields(IO& io, LaneResult& r) {
   io.field(r.seed), io.field(r.converged), io.field(r.iterations), io.field(r.learning_hits);
   io.field(r.explore_hits), io.field(r.greedy_rate), io.field(r.sim_time), io.field(r.integrator_steps);
   io.field(r.rhs_evals), io.field(r.corner_fallbacks), io.field(r.tune_trials), io.field(r.tune_accepted);
-  io.field(r.tune_rate), io.field(r.tune_start), io.field(r.failed), io.field(r.failure);
+  io.field(r.tune_rate), io.field(r.tune_start), io.field(r.steady), io.field(r.steady_iterations);
+  io.field(r.failed), io.field(r.failure);
 }
 
 std::vector<std::int32_t> shape_words(const LearnerBatch& b) {

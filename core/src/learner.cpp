@@ -470,6 +470,7 @@ void Learner::tuning_phase_hit(LearnerBatch& b, const Hit& h) {
   const auto L = static_cast<std::size_t>(h.lane);
   const LearnerParams& P = b.params(h.lane);
   const long n = ++b.hits[L];
+  check_steady(b, h, n);
   tuning_hit(b, h.lane);
   const bool budget_spent = n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits || n >= P.max_hits;
   const bool evaluate = budget_spent && tuning_finish(b, h.lane);
@@ -537,6 +538,32 @@ void Learner::boundary_ascent(LearnerBatch& b, int lane, const double* rate, std
   }
 }
 
+long observe_steady(SteadyWindow& w, long n, double t, double r, long explore_hits, long window) {
+  if (window <= 0 || n % window != 0) return w.steady_at;
+  const double rate = t > w.t0 ? (r - w.r0) / (t - w.t0) : 0.0;
+  const bool quiet = static_cast<double>(explore_hits - w.explore0) <= kSteadyExploreFraction * static_cast<double>(window);
+  const bool agree = quiet && rate > 0.0 && w.prev_rate > 0.0 &&
+                     std::abs(rate - w.prev_rate) <= kSteadyTolerance * std::max(rate, w.prev_rate);
+  if (w.steady_at < 0 && agree) w.steady_at = n - 2 * window;
+  w.prev_rate = quiet ? rate : 0.0;
+  w.t0 = t;
+  w.r0 = r;
+  w.explore0 = explore_hits;
+  return w.steady_at;
+}
+
+// The steady check on the lane's buffers (learning and tuning hits alike: every hit counts).
+void Learner::check_steady(LearnerBatch& b, const Hit& h, long n) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  SteadyWindow w{b.win_t0[L], b.win_r0[L], b.win_explore0[L], b.win_prev_rate[L], b.steady_at[L]};
+  observe_steady(w, n, h.t, h.r, b.explore_hits[L], b.params(h.lane).converge_window);
+  b.win_t0[L] = w.t0;
+  b.win_r0[L] = w.r0;
+  b.win_explore0[L] = w.explore0;
+  b.win_prev_rate[L] = w.prev_rate;
+  b.steady_at[L] = w.steady_at;
+}
+
 void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rs) {
   const auto L = static_cast<std::size_t>(h.lane);
   const LearnerParams& P = b.params(h.lane);
@@ -544,6 +571,7 @@ void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, st
   if (P.step != BoundaryStep::frozen) boundary_ascent(b, h.lane, rate, rs);
   const long n = ++b.hits[L];
   if (b.explored[L]) ++b.explore_hits[L];
+  check_steady(b, h, n);
   Decision d = decide(b, h.lane, h.s_next, true);
   b.streak[L] = d.explore ? 0 : b.streak[L] + 1;
   b.cycle_ring[b.at(static_cast<int>(n % b.shape().cycle_window), h.lane)] = h.s_next * b.shape().k + d.xi;

@@ -65,6 +65,8 @@ void expect_same_results(const LaneResult& a, const LaneResult& b, const std::st
   auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
   EXPECT_EQ(a.seed, b.seed) << what;
   EXPECT_EQ(a.converged, b.converged) << what;
+  EXPECT_EQ(a.steady, b.steady) << what;
+  EXPECT_EQ(a.steady_iterations, b.steady_iterations) << what;
   EXPECT_EQ(a.failed, b.failed) << what;
   EXPECT_EQ(a.failure, b.failure) << what;
   const long ints_a[] = {a.iterations, a.learning_hits, a.explore_hits, a.integrator_steps, a.rhs_evals,
@@ -232,7 +234,7 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
     if (role == BufferRole::state || role == BufferRole::stat) perturb(v), ++restored;
   });
   LaneResult& slot = changed.results[1];
-  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, true, 1.5, "lost"};
+  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, 2400, true, true, 1.5, "lost"};
   std::stringstream file;
   save_batch_state(changed, file);
   LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));

@@ -99,6 +99,7 @@ INSTANTIATE_TEST_SUITE_P(
         Damage{"duplicate learner", [](std::string s) { return replace_first(s, "\n1,0,1,", "\n0,0,1,"); }, "r.csv:3: learner 0 appears twice"},
         Damage{"bad status", [](std::string s) { return replace_first(s, ",ok,", ",maybe,"); }, "r.csv:2: status 'maybe'"},
         Damage{"bad number", [](std::string s) { return replace_first(s, ",321,", ",3x1,"); }, "r.csv:2: iterations"},
+        Damage{"steady without its hit", [](std::string s) { return replace_first(s, ",0,,\n", ",1,,\n"); }, "r.csv:2: steady_iterations"},
         Damage{"bad seed", [](std::string s) { return replace_first(s, ",18446744073709551615,", ",-5,"); }, "r.csv:2: point, trial or seed"},
         Damage{"nul byte", [](std::string s) { s[s.size() / 2] = '\0'; return s; }, "r.csv:"},
         Damage{"unterminated quote", [](std::string s) { return replace_first(s, ",value,", ",\"value,"); }, "r.csv:2:"},

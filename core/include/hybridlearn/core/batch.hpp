@@ -40,6 +40,11 @@ struct LaneResult {
   long tune_accepted = 0;      // ... and kept
   double tune_rate = 0.0;      // the last kept cycle rate the tuning measured (0: no tuning)
   long tune_start = -1;        // learning hit at which tuning began (-1: never)
+  // The second convergence notion, beside the periodic one above (docs/algorithm.md, "Steady"):
+  // two consecutive windows of converge_window learning hits that barely explore and gain reward
+  // at the same positive rate. steady_iterations: the first hit of the first window (-1: never).
+  bool steady = false;
+  long steady_iterations = -1;
   bool failed = false;
   bool finished = false;       // set by train_parallel when the learner ran (false: cancelled before it started)
   double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)
@@ -116,12 +121,17 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(explored, std::uint8_t, 1, 0, state, "(1) the current segment's controller was an exploration")          \
   X(cycle_ring, std::int32_t, s.cycle_window, -1, state, "(cycle_window) last (beta, xi) codes, by hit number") \
   X(eval_t0, double, 1, 0.0, state, "(1) time at the start of the measured evaluation")                      \
+  X(win_t0, double, 1, 0.0, state, "(1) steady check: time at the current window's start")                   \
+  X(win_r0, double, 1, 0.0, state, "(1) steady check: reward accumulator there")                             \
+  X(win_explore0, std::int64_t, 1, 0, state, "(1) steady check: explore_hits there")                         \
+  X(win_prev_rate, double, 1, 0.0, state, "(1) steady check: the last window's reward rate (0: none, or it explored)") \
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
   /* ---- statistics / convergence ---- */                                                                   \
   X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
   X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \
   X(streak, std::int64_t, 1, 0, stat, "(1) consecutive exploiting decisions")                                \
   X(converged_at, std::int64_t, 1, -1, stat, "(1) hits before the converged streak, -1 until converged")     \
+  X(steady_at, std::int64_t, 1, -1, stat, "(1) first hit of the first of two steady windows, -1 until steady") \
   X(eval_hits, std::int64_t, 1, 0, stat, "(1) evaluation hits so far")                                       \
   X(steps, std::int64_t, 1, 0, stat, "(1) integrator steps")                                                 \
   X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \

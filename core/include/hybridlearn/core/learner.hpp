@@ -68,6 +68,7 @@ class Learner final : public HitHandler {
   static void boundary_ascent(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
   static void apply_pending_steps(LearnerBatch& b, int lane, int hit_face);
   static bool start_tuning_if_due(LearnerBatch& b, const Hit& h, long n);
+  static void check_steady(LearnerBatch& b, const Hit& h, long n);
   static void start_evaluation(LearnerBatch& b, const Hit& h);
   void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
@@ -87,6 +88,22 @@ class Learner final : public HitHandler {
   std::vector<float> room_f_, estimate_;
   std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };
+
+// The steady criterion (docs/algorithm.md, "Steady"), the paper's own words: the external state
+// increases at a steady rate and the learner has stopped exploring. Learning hits are cut into
+// windows of `window` (= converge_window) hits; a window is quiet when at most
+// kSteadyExploreFraction of its hits followed an exploration, and the learner is steady once two
+// consecutive quiet windows gain reward at positive rates within kSteadyTolerance (relative) of
+// each other. steady_at is then the first hit of the first of them.
+inline constexpr double kSteadyExploreFraction = 0.01, kSteadyTolerance = 0.05;
+struct SteadyWindow {
+  double t0 = 0.0, r0 = 0.0;  // time and reward accumulator at the current window's start
+  long explore0 = 0;          // explore_hits there
+  double prev_rate = 0.0;     // the last window's reward rate if it was quiet, else 0
+  long steady_at = -1;
+};
+// At learning hit n (time t, accumulator r, explore_hits so far): updates w, returns w.steady_at.
+long observe_steady(SteadyWindow& w, long n, double t, double r, long explore_hits, long window);
 
 // Do the lane's last `count` (beta, xi) codes, up to hit number `last`, repeat with period p?
 bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p);
