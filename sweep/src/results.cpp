@@ -156,7 +156,8 @@ ResultsTable parse_results(const std::string& text, const std::string& file, con
     if (line_no == 1) {
       if (!expected_header.empty() && line != expected_header)
         throw ValidationError(where, "header is '" + line.substr(0, 200) + "', expected '" + expected_header +
-                                         "' (a results file of another configuration?)");
+                                         "' (a results file of another configuration, or written by a hybridlearn whose columns differ: "
+                                         "resume it with that version, or start a new --out)");
       t.header = line;
       try {
         columns = split_csv_line(line);
