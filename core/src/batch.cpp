@@ -64,16 +64,11 @@ BatchShape batch_shape(const HybridSystem& s, const LearningProblem& first, cons
 
 void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst) {
   const int n = static_cast<int>(lanes.size());
-  // The source column of each destination column, once (the padding repeats the last lane).
-  constexpr int kMaxHoisted = 64;
-  std::size_t col[kMaxHoisted];
-  const int hoisted = std::min(columns, kMaxHoisted);
-  for (int c = 0; c < hoisted; ++c) col[c] = static_cast<std::size_t>(lanes[static_cast<std::size_t>(std::min(c, n - 1))]);
-  for (int r = 0; r < rows; ++r) {
-    const double* s = src + static_cast<std::size_t>(r) * stride;
-    double* d = dst + static_cast<std::size_t>(r) * columns;
-    for (int c = 0; c < hoisted; ++c) d[c] = s[col[c]];
-    for (int c = hoisted; c < columns; ++c) d[c] = s[lanes[static_cast<std::size_t>(std::min(c, n - 1))]];
+  // Column by column: each source lane is looked up once (the padding repeats the last lane).
+  for (int c = 0; c < columns; ++c) {
+    const auto lane = static_cast<std::size_t>(lanes[static_cast<std::size_t>(std::min(c, n - 1))]);
+    for (int r = 0; r < rows; ++r)
+      dst[static_cast<std::size_t>(r) * columns + c] = src[static_cast<std::size_t>(r) * stride + lane];
   }
 }
 
@@ -279,18 +274,14 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
   const int nI = sh.n_internal, m = sh.n_input;
   for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
   bool any = false;
-  // One nonzero normal component (an axis-aligned face): the dot is that one product, the same
-  // sign as the full sum (whose other terms are +-0), in O(k) instead of O(k n_I).
-  int only = -1, nonzero = 0;
-  for (int j = 0; j < nI; ++j)
-    if (b.normals[b.at(face * nI + j, lane)] != 0.0) {
-      ++nonzero;
-      only = j;
-    }
+  // Axis-aligned faces (axis_index: d_i = +-e_j): the dot is that one product, the same sign as
+  // the full sum (whose other terms are +-0), in O(k) instead of O(k n_I).
+  const bool axis = !b.axis_index().empty();
+  const int only = axis ? b.axis_index()[static_cast<std::size_t>(face)] : -1;
   for (int a = 0; a < sh.k; ++a) {
     double dot = 0.0;
-    if (nonzero == 1)
-      dot = b.normals[b.at(face * nI + only, lane)] * b.controllers[b.at(a * m + only, lane)];
+    if (axis)
+      dot = b.axis_sign()[static_cast<std::size_t>(face)] * b.controllers[b.at(a * m + only, lane)];
     else
       for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
     if (dot < 0.0) {

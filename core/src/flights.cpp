@@ -13,10 +13,8 @@
   void axis_flight_estimates(int axes, int k, const float* recip, const float* room_up, const float* room_down, \
                              float* t);                                                                     \
   }
-#if HYBRIDLEARN_X86_TARGETS
-HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v3)
-HYBRIDLEARN_DECLARE_FLIGHTS(simd_x86_64_v4)
-#endif
+HYBRIDLEARN_FOR_EACH_SIMD_NS(HYBRIDLEARN_DECLARE_FLIGHTS)
+#undef HYBRIDLEARN_DECLARE_FLIGHTS
 
 namespace hybridlearn {
 
@@ -28,13 +26,7 @@ float flight_room(double room) {
 
 void axis_flight_estimates(int axes, int k, const float* recip, const float* room_up, const float* room_down,
                            float* t) {
-  switch (active_simd_target()) {
-#if HYBRIDLEARN_X86_TARGETS
-    case SimdTarget::avx512: return simd_x86_64_v4::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
-    case SimdTarget::avx2: return simd_x86_64_v3::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
-#endif
-    default: return simd_baseline::axis_flight_estimates(axes, k, recip, room_up, room_down, t);
-  }
+  HYBRIDLEARN_SIMD_DISPATCH(axis_flight_estimates(axes, k, recip, room_up, room_down, t))
 }
 
 }  // namespace hybridlearn

@@ -25,6 +25,11 @@ void for_each_bit(const std::uint64_t* bits, std::size_t stride, int words, F&& 
   }
 }
 
+// Controller a's exact flight from the lane's state to its next crossing (x_I moves linearly).
+double exact_flight(const LearnerBatch& b, int lane, int a) {
+  return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
+}
+
 std::string fmt(double v) {
   std::ostringstream o;
   o.precision(17);
@@ -95,9 +100,7 @@ void Learner::keep_long_flights(LearnerBatch& b, int lane) {
   const bool estimated = !b.axis_index().empty();
   const double longest_at_least = estimated ? estimate_flights(b, lane) : exact_flights(b, lane);
   const double tol = estimated ? kFlightEstimateTolerance : 0.0;
-  auto exact = [&](int a) {
-    return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
-  };
+  auto exact = [&](int a) { return tol > 0.0 ? exact_flight(b, lane, a) : flights_[static_cast<std::size_t>(a)]; };
   const double* t = flights_.data();
   // The longest flight: exactly only if some controller's keep/drop needs it. Bounds first.
   const double cut = longest_at_least * (1.0 - tol);
@@ -108,7 +111,7 @@ void Learner::keep_long_flights(LearnerBatch& b, int lane) {
     for (int w = 0; w < words; ++w)
       for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
         const int a = w * 64 + __builtin_ctzll(m);
-        if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, tol > 0.0 ? exact(a) : t[a]);
+        if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, exact(a));
       }
     return longest;
   };
@@ -121,7 +124,7 @@ void Learner::keep_long_flights(LearnerBatch& b, int lane) {
       bool keep;
       if (t[a] * (1.0 - tol) >= half_hi) keep = true;
       else if (t[a] * (1.0 + tol) < half_lo) keep = false;
-      else keep = (tol > 0.0 ? exact(a) : t[a]) >= 0.5 * exact_longest();
+      else keep = exact(a) >= 0.5 * exact_longest();
       if (!keep) bits &= ~(std::uint64_t{1} << (a % 64));
     }
   }
@@ -129,11 +132,10 @@ void Learner::keep_long_flights(LearnerBatch& b, int lane) {
 
 // General faces: flights_[a] = the exact flight of every allowed a. Returns the longest.
 double Learner::exact_flights(LearnerBatch& b, int lane) {
-  const int m = b.shape().n_input;
   flights_.resize(static_cast<std::size_t>(b.shape().k));
   double longest = 0.0;
   for_each_bit(allowed_bits_.data(), 1, b.shape().words(), [&](int a) {
-    const double t = first_crossing(b, lane, &b.controllers[b.at(a * m, lane)], static_cast<std::size_t>(b.stride())).tau;
+    const double t = exact_flight(b, lane, a);
     flights_[static_cast<std::size_t>(a)] = t;
     longest = std::max(longest, t);
   });
@@ -142,26 +144,20 @@ double Learner::exact_flights(LearnerBatch& b, int lane) {
 
 // Axis-aligned faces and f_I = u: flights_[a] for every allowed a, within kFlightEstimateTolerance
 // of its exact flight (exact where an estimate cannot be bounded: flight_exact, or outside the
-// accepted range). Returns the largest of them.
+// accepted range). Returns the largest of them. Uses the guards allowed_controllers computed at
+// this state (guards_: the same g_i first_crossing computes).
 double Learner::estimate_flights(LearnerBatch& b, int lane) {
   const BatchShape& sh = b.shape();
   const int nI = sh.n_internal, k = sh.k;
-  room_up_.assign(static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
-  room_down_.assign(static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
-  const std::vector<int>& axis = b.axis_index();
+  // Room ahead along each axis: [0, nI) upward (+e_j faces), [nI, 2 nI) downward; the nearest face.
+  rooms_.assign(2 * static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
   for (int i = 0; i < sh.eta; ++i) {
-    const int j = axis[static_cast<std::size_t>(i)];
-    const double sg = b.axis_sign()[static_cast<std::size_t>(i)];
-    // -g_i, exactly as first_crossing computes it.
-    const double g = sg * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]) - b.offsets[b.at(i, lane)];
-    double& room = (sg > 0.0 ? room_up_ : room_down_)[static_cast<std::size_t>(j)];
-    room = std::min(room, -g);
+    const int j = b.axis_index()[static_cast<std::size_t>(i)];
+    double& room = rooms_[static_cast<std::size_t>(b.axis_sign()[static_cast<std::size_t>(i)] > 0.0 ? j : nI + j)];
+    room = std::min(room, -guards_[static_cast<std::size_t>(i)]);
   }
-  room_f_.resize(2 * static_cast<std::size_t>(nI));
-  for (int j = 0; j < nI; ++j) {
-    room_f_[static_cast<std::size_t>(j)] = flight_room(room_up_[static_cast<std::size_t>(j)]);
-    room_f_[static_cast<std::size_t>(nI + j)] = flight_room(room_down_[static_cast<std::size_t>(j)]);
-  }
+  room_f_.resize(rooms_.size());
+  for (std::size_t j = 0; j < rooms_.size(); ++j) room_f_[j] = flight_room(rooms_[j]);
   estimate_.resize(static_cast<std::size_t>(k));
   const float* recip = &b.flight_recip[static_cast<std::size_t>(lane) * static_cast<std::size_t>(k) * static_cast<std::size_t>(sh.n_input)];
   axis_flight_estimates(nI, k, recip, room_f_.data(), room_f_.data() + nI, estimate_.data());
@@ -173,8 +169,7 @@ double Learner::estimate_flights(LearnerBatch& b, int lane) {
       const int a = w * 64 + __builtin_ctzll(m);
       const float e = estimate_[static_cast<std::size_t>(a)];
       double t = e;
-      if (((odd >> (a % 64)) & 1u) || !(e >= kFlightEstimateMin && e <= kFlightEstimateMax))
-        t = first_crossing(b, lane, &b.controllers[b.at(a * sh.n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
+      if (((odd >> (a % 64)) & 1u) || !(e >= kFlightEstimateMin && e <= kFlightEstimateMax)) t = exact_flight(b, lane, a);
       flights_[static_cast<std::size_t>(a)] = t;
       longest = std::max(longest, t);
     }

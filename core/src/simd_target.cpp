@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cstdlib>
 #include <stdexcept>
+#include <string>
 
 namespace hybridlearn {
 namespace {
@@ -23,27 +24,29 @@ bool cpu_runs(SimdTarget t) {
   return t == SimdTarget::baseline;
 }
 
-SimdTarget checked(SimdTarget t, std::string_view source) {
+std::string supported_list() {
+  std::string s;
+  for (SimdTarget t : supported_simd_targets()) s += (s.empty() ? "" : ", ") + std::string(to_string(t));
+  return s;
+}
+
+SimdTarget checked(SimdTarget t, const std::string& source) {
   if (cpu_runs(t)) return t;
-  throw std::invalid_argument(std::string(source) + ": SIMD target '" + std::string(to_string(t)) +
-                              "' is not supported by this " + (HYBRIDLEARN_X86_TARGETS ? "CPU" : "build") +
-                              " (supported: " + [] {
-                                std::string s;
-                                for (SimdTarget x : supported_simd_targets()) s += (s.empty() ? "" : ", ") + std::string(to_string(x));
-                                return s;
-                              }() + ")");
+  throw std::invalid_argument(source + ": SIMD target '" + std::string(to_string(t)) + "' is not supported by this " +
+                              (HYBRIDLEARN_X86_TARGETS ? "CPU" : "build") + " (supported: " + supported_list() + ")");
 }
 
 SimdTarget initial_target() {
   const char* env = std::getenv("HYBRIDLEARN_SIMD");
   if (!env || !*env) return supported_simd_targets().back();
   const std::string source = std::string("HYBRIDLEARN_SIMD=") + env;
+  SimdTarget t;
   try {
-    return checked(parse_simd_target(env), source);
+    t = parse_simd_target(env);
   } catch (const std::invalid_argument& e) {
-    if (std::string_view(e.what()).starts_with(source)) throw;
     throw std::invalid_argument(source + ": " + e.what());
   }
+  return checked(t, source);
 }
 
 constexpr int kUnset = -1;

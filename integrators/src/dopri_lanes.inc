@@ -13,7 +13,7 @@ namespace {
 
 constexpr int kLanes = kLanePad;  // every batch stride is a multiple of it (padded_lanes)
 
-// ytmp = y + hh * sum_j a_j k_j over all rows and lanes.
+// out = y + hh * sum_j a_j k_j over all rows and the first `cols` lanes.
 template <std::size_t J>
 void combine(int n, int S, int cols, const double* y, const double* hh, const double* const* ks, const double* a,
              double* out) {
@@ -60,13 +60,14 @@ void dopri_error_sums(int n, int S, int cols, const double* y, const double* yne
   std::fill(err, err + cols, 0.0);
   for (int r = 0; r < n; ++r) {
     const std::size_t o_r = static_cast<std::size_t>(r) * S;
-    for (int l0 = 0; l0 < cols; l0 += kLanes)
+    for (int l0 = 0; l0 < cols; l0 += kLanes) {
 #pragma omp simd
-    for (int l = l0; l < l0 + kLanes; ++l) {
-      const std::size_t i = o_r + static_cast<std::size_t>(l);
-      const double e = hh[l] * (e1 * k0[i] + e3 * k2[i] + e4 * k3[i] + e5 * k4[i] + e6 * k5[i] + e7 * k6[i]);
-      const double sc = atol + rtol * std::max(std::abs(y[i]), std::abs(ynew[i]));
-      err[l] += (e / sc) * (e / sc);
+      for (int l = l0; l < l0 + kLanes; ++l) {
+        const std::size_t i = o_r + static_cast<std::size_t>(l);
+        const double e = hh[l] * (e1 * k0[i] + e3 * k2[i] + e4 * k3[i] + e5 * k4[i] + e6 * k5[i] + e7 * k6[i]);
+        const double sc = atol + rtol * std::max(std::abs(y[i]), std::abs(ynew[i]));
+        err[l] += (e / sc) * (e / sc);
+      }
     }
   }
 }

@@ -62,19 +62,7 @@ void serpent_flow_reference(int links, SerpentDrag drag, int lanes, int stride, 
 
 void serpent_flow(int links, SerpentDrag drag, int lanes, int stride, const double* x, const double* u,
                   const double* params, double* dx) {
-  switch (active_simd_target()) {
-#if HYBRIDLEARN_X86_TARGETS
-    case SimdTarget::avx512:
-      simd_x86_64_v4::serpent_flow_fast(links, drag, lanes, stride, x, u, params, dx);
-      return;
-    case SimdTarget::avx2:
-      simd_x86_64_v3::serpent_flow_fast(links, drag, lanes, stride, x, u, params, dx);
-      return;
-#endif
-    default:
-      simd_baseline::serpent_flow_fast(links, drag, lanes, stride, x, u, params, dx);
-      return;
-  }
+  HYBRIDLEARN_SIMD_DISPATCH(serpent_flow_fast(links, drag, lanes, stride, x, u, params, dx))
 }
 
 }  // namespace hybridlearn::kernels

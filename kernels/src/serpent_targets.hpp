@@ -1,5 +1,6 @@
 #pragma once
 // The per-target copies of the serpent's fast kernel (serpent_blocks.inc), one namespace each.
+#include "hybridlearn/core/simd_target.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 
 #define HYBRIDLEARN_DECLARE_SERPENT_TARGET(ns)                                                              \
@@ -7,9 +8,5 @@
   void serpent_flow_fast(int links, SerpentDrag drag, int lanes, int stride, const double* x, const double* u, \
                          const double* params, double* dx);                                                  \
   }
-HYBRIDLEARN_DECLARE_SERPENT_TARGET(simd_baseline)
-#if HYBRIDLEARN_X86_TARGETS
-HYBRIDLEARN_DECLARE_SERPENT_TARGET(simd_x86_64_v3)
-HYBRIDLEARN_DECLARE_SERPENT_TARGET(simd_x86_64_v4)
-#endif
+HYBRIDLEARN_FOR_EACH_SIMD_NS(HYBRIDLEARN_DECLARE_SERPENT_TARGET)
 #undef HYBRIDLEARN_DECLARE_SERPENT_TARGET

@@ -76,7 +76,8 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
 
 // THE list of a batch's per-lane buffers, as MuJoCo's mjxmacro: X(name, element type, rows,
 // initial value, role, doc). `rows` is an expression of the BatchShape `s`; every buffer is
-// (rows x stride), element (item, lane) at [item * stride + lane]. It declares the members,
+// (rows x stride), element (item, lane) at [item * stride + lane] (one exception, the cache
+// flight_recip, is lane-major: its row says so). It declares the members,
 // allocates them, and drives the save file and the tests that perturb every buffer.
 #define HYBRIDLEARN_BATCH_BUFFERS(X)                                                                          \
   /* ---- continuous state (written by the integrator) ---- */                                               \

@@ -84,7 +84,7 @@ class Learner final : public HitHandler {
   std::vector<int> near_faces_;
   std::vector<std::uint64_t> allowed_bits_;
   bool allowed_full_ = true;
-  std::vector<double> room_up_, room_down_, flights_, hit_rates_;
+  std::vector<double> rooms_, flights_, hit_rates_;
   std::vector<float> room_f_, estimate_;
   std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
 };

@@ -41,3 +41,23 @@ void set_simd_target(SimdTarget t);
 std::string simd_summary();
 
 }  // namespace hybridlearn
+
+// The per-target copies: each dispatched function exists once per namespace below, compiled by
+// the file of that level (CMakeLists.txt). X(ns) for each namespace of this build, baseline first.
+#if HYBRIDLEARN_X86_TARGETS
+#define HYBRIDLEARN_FOR_EACH_SIMD_NS(X) X(simd_baseline) X(simd_x86_64_v3) X(simd_x86_64_v4)
+#else
+#define HYBRIDLEARN_FOR_EACH_SIMD_NS(X) X(simd_baseline)
+#endif
+
+// `return ns::call;` for the active target's namespace ns, looked up from the calling namespace.
+#if HYBRIDLEARN_X86_TARGETS
+#define HYBRIDLEARN_SIMD_DISPATCH(call)                                           \
+  switch (::hybridlearn::active_simd_target()) {                                  \
+    case ::hybridlearn::SimdTarget::avx512: return simd_x86_64_v4::call;          \
+    case ::hybridlearn::SimdTarget::avx2: return simd_x86_64_v3::call;            \
+    default: return simd_baseline::call;                                          \
+  }
+#else
+#define HYBRIDLEARN_SIMD_DISPATCH(call) return simd_baseline::call;
+#endif
