@@ -49,7 +49,7 @@ SweepConfig train_config(const TrainOptions& o) {
 }
 
 struct Tally {
-  std::vector<double> iters, steady_iters, rates, pct, pct_bound;
+  std::vector<double> iters, steady_iters, target_hits, rates, pct, pct_bound;
   int failed = 0, not_conv = 0;
   long hits = 0, steps = 0, rhs = 0;
 };
@@ -61,6 +61,10 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
                                  : "not converged within " + std::to_string(p.max_hits) + " hits";
   line += r.steady ? ", steady from hit " + std::to_string(r.steady_iterations) : ", not steady";
   char buf[256];
+  if (p.checkpoint_hits > 0) {
+    std::snprintf(buf, sizeof buf, ", rate >= %g held from hit ", p.target_rate);
+    line += r.hits_to_target >= 0 ? buf + std::to_string(r.hits_to_target) : ", target rate not held";
+  }
   std::snprintf(buf, sizeof buf, "; greedy rate %.4f", r.greedy_rate);
   line += buf;
   if (r.tune_start >= 0) {
@@ -98,6 +102,30 @@ void print_summary(const Tally& t, int trials, bool cm_per_s, const std::vector<
   std::printf("\n");
 }
 
+void print_target_summary(const Tally& t, const LearnerParams& p) {
+  std::printf("checkpoints every %ld hits: %zu of %zu trials held rate >= %g (mean from hit %.0f)\n", p.checkpoint_hits,
+              t.target_hits.size(), t.rates.size(), p.target_rate, mean_of(t.target_hits));
+}
+
+// learner,seed,hit,greedy_rate: each learner's checkpoint evaluations, then its final one.
+void write_checkpoints(const std::string& path, const LearnerParams& p, const std::vector<LaneResult>& results) {
+  std::ofstream out(path, std::ios::binary);
+  out << "learner,seed,hit,greedy_rate,final\n";
+  char buf[64];
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const LaneResult& r = results[i];
+    const std::string who = std::to_string(i) + "," + std::to_string(r.seed) + ",";
+    for (std::size_t j = 0; j < r.checkpoint_rates.size(); ++j) {
+      std::snprintf(buf, sizeof buf, "%.17g", r.checkpoint_rates[j]);
+      out << who << (static_cast<long>(j) + 1) * p.checkpoint_hits << "," << buf << ",0\n";
+    }
+    std::snprintf(buf, sizeof buf, "%.17g", r.greedy_rate);
+    if (!r.failed) out << who << r.learning_hits << "," << buf << ",1\n";
+  }
+  out.close();
+  if (!out) throw ValidationError("--checkpoints", "cannot write '" + path + "'");
+}
+
 void write_results(const std::string& path, const SweepConfig& c, const std::vector<std::string>& rows) {
   std::ofstream out(path, std::ios::binary);
   out << results_header(c.coord_names, c.wall_time) << "\n";
@@ -124,6 +152,8 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
   sub.add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
   sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   sub.add_option("--results", o.results, "Write every learner's row, as a sweep's results.csv has it, to this file");
+  sub.add_option("--checkpoints", o.checkpoints,
+                 "Write every learner's checkpoint rates (needs --checkpoint-hits > 0) to this CSV file");
   o.flags.add(sub, "learner", learner_key_specs());
   o.flags.add(sub, "integrator", integrator_keys());
 }
@@ -131,6 +161,8 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
 int run_train(const TrainOptions& o) {
   const SweepConfig c = train_config(o);
   const SweepPoint& pt = c.points[0];
+  if (!o.checkpoints.empty() && pt.params.checkpoint_hits <= 0)
+    throw ValidationError("--checkpoints", "needs --checkpoint-hits > 0");
   std::vector<int> all(static_cast<std::size_t>(c.trials));
   for (int i = 0; i < c.trials; ++i) all[static_cast<std::size_t>(i)] = i;
   std::vector<LaneResult> results(all.size());
@@ -146,8 +178,9 @@ int run_train(const TrainOptions& o) {
   });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!o.results.empty()) write_results(o.results, c, rows);
-
   const LearnerParams& p = pt.params;
+  if (!o.checkpoints.empty()) write_checkpoints(o.checkpoints, p, results);
+
   const std::string system = to_string(pt.settings.at("system.name").value);
   const auto mode_it = pt.settings.find("learner.mode");
   const std::string mode = mode_it == pt.settings.end() ? "value" : to_string(mode_it->second.value);
@@ -173,11 +206,13 @@ int run_train(const TrainOptions& o) {
     if (r.converged) t.iters.push_back(static_cast<double>(r.iterations));
     else ++t.not_conv;
     if (r.steady) t.steady_iters.push_back(static_cast<double>(r.steady_iterations));
+    if (r.hits_to_target >= 0) t.target_hits.push_back(static_cast<double>(r.hits_to_target));
     t.rates.push_back(r.greedy_rate);
     const std::string line = trial_line(r, p, refs, cm_per_s, t);
     if (c.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, seed, line.c_str());
   }
   if (c.trials > 1) print_summary(t, c.trials, cm_per_s, refs);
+  if (p.checkpoint_hits > 0) print_target_summary(t, p);
   std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s; %.1f integrator steps and %.1f right-hand "
               "sides per update, evaluation included)\n",
               wall, t.hits, t.hits / wall, static_cast<double>(t.steps) / std::max(1L, t.hits),

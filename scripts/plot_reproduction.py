@@ -102,7 +102,7 @@ def table1(d, figdir, tables):
     for pts in group_by_point(rows):
         mode = pts[0].get("learner.mode", "value")
         eta, k = int(pts[0]["system.boundaries"]), int(pts[0]["system.controllers"])
-        conv = [int(r["iterations"]) for r in pts if r["converged"] == "1"]
+        conv = [int(r["periodic_iterations"]) for r in pts if r["periodic"] == "1"]
         ok = [r for r in pts if r["status"] == "ok"]
         pref = floats(r["pct_reference"] for r in ok)
         pbound = floats(r["pct_bound"] for r in ok)
@@ -160,7 +160,7 @@ def fig3(d, figdir, tables):
     r0 = rows[0]
     point = man["config"]["points"][0]
     sigma_th2 = float(point.get("learner.sigma_th2", SIGMA_TH2_DEFAULT))
-    conv = int(r0["iterations"]) if r0["converged"] == "1" else None
+    conv = int(r0["periodic_iterations"]) if r0["periodic"] == "1" else None
     # Convergence and a stretch of the post-convergence learning, as in the paper's figure.
     stop = (conv + max(300, conv // 2)) if conv else 2000
     cols = ["hit", "t", "x_I1", "x_I2", "x_E1", "reward", "xi", "beta", "sigma2", "explore", "phase"]
@@ -231,7 +231,7 @@ def fig3(d, figdir, tables):
     tables.append(("Fig. 3 learner", [
         "| seed | converged | iterations | learning hits | explore hits | % of sinusoid | % of bound |",
         "|---|---|---|---|---|---|---|",
-        f"| {r0['seed']} | {r0['converged']} | {r0['iterations'] or '—'} | {r0['learning_hits']} | "
+        f"| {r0['seed']} | {r0['periodic']} | {r0['periodic_iterations'] or '—'} | {r0['learning_hits']} | "
         f"{r0['explore_hits']} | {float(r0['pct_reference']):.1f} | {float(r0['pct_bound']):.1f} |"]))
 
 
@@ -271,17 +271,17 @@ def fig5(d, figdir, tables, window=2000):
     a2r.set_ylabel("explore share")
     a2.set_ylabel("forward rate dx/dt")
     a2.set_xlabel("update (boundary hit)")
-    conv = r0["converged"] == "1"
+    conv = r0["periodic"] == "1"
     for a in (a1, a2):
         a.axvline(PAPER_FIG5_UPDATES, color="gray", ls=":", lw=1.0,
                   label="paper: limit cycle at ≈ 8×10⁴" if a is a2 else None)
         if conv:
-            a.axvline(int(r0["iterations"]), color="green", lw=1.2,
-                      label=f"limit cycle at {r0['iterations']}" if a is a2 else None)
+            a.axvline(int(r0["periodic_iterations"]), color="green", lw=1.2,
+                      label=f"limit cycle at {r0['periodic_iterations']}" if a is a2 else None)
     h0, l0 = a2.get_legend_handles_labels()
     h1, l1 = a2r.get_legend_handles_labels()
     a2.legend(h0 + h1, l0 + l1, fontsize=7, loc="lower right")
-    note = (f"limit cycle after {r0['iterations']} updates" if conv else
+    note = (f"limit cycle after {r0['periodic_iterations']} updates" if conv else
             f"no limit cycle within {r0['learning_hits']} updates (no line)")
     a1.set_title(f"15-link serpent, k = 315, 30 boundaries, seed {r0['seed']}: {note}", fontsize=9)
     fig.tight_layout()
@@ -292,7 +292,7 @@ def fig5(d, figdir, tables, window=2000):
         "| seed | periodic (converged) | iterations | steady | steady from hit | learning hits | explore hits | "
         "greedy rate | mean progress per update, last 2·10⁴ | wall s |",
         "|---|---|---|---|---|---|---|---|---|---|",
-        f"| {r0['seed']} | {r0['converged']} | {r0['iterations'] or '—'} | {r0.get('steady', '—')} | "
+        f"| {r0['seed']} | {r0['periodic']} | {r0['periodic_iterations'] or '—'} | {r0.get('steady', '—')} | "
         f"{r0.get('steady_iterations') or '—'} | {r0['learning_hits']} | "
         f"{r0['explore_hits']} | {greedy:.3f} | {statistics.fmean(last) if last else float('nan'):.4f} | "
         f"{float(r0['wall_s']):.1f} |"]))
@@ -319,7 +319,7 @@ def serpent_sweep(d, figdir, tables):
         costs.append(c)
         jit = [n + 0.25 * n * ((i / max(1, len(g) - 1)) - 0.5) * 0.3 for i in range(len(g))]
         a1.plot(jit, g, "o", color="tab:blue", ms=3, alpha=0.6, label="one seed" if n == ns[0] else None)
-        conv = sum(1 for r in p if r["converged"] == "1")
+        conv = sum(1 for r in p if r["periodic"] == "1")
         steady = sum(1 for r in p if r.get("steady") == "1") if "steady" in p[0] else "—"
         lines.append(f"| {n} | {21 * n} | {2 * n} | {len(p)} | {conv} | {steady} | {len(p) - len(ok)} | "
                      f"{m:.3f} ± {s:.3f} ({min(g):.3f} … {max(g):.3f}) | {sum(1 for v in g if v > 0)} / {len(g)} | "

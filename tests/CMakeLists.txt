@@ -17,6 +17,7 @@ add_executable(hybridlearn_tests
   integrators/integrator_agreement_test.cpp
   integrators/dopri_test.cpp
   integrators/simulator_test.cpp
+  integrators/checkpoint_test.cpp
   core/trainer_test.cpp
   systems/serpent_test.cpp
   core/tuning_test.cpp

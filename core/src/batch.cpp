@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <string>
+#include <string_view>
 
 #include "hybridlearn/core/error.hpp"
 
@@ -91,6 +92,46 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
     load_lane(l, problems[static_cast<std::size_t>(l)], valid_sets[static_cast<std::size_t>(l)],
               seeds[static_cast<std::size_t>(l)]);
 }
+
+namespace {
+// Copies one lane's rows of a buffer between batches of strides sS and dS. The one lane-major
+// buffer (flight_recip, see HYBRIDLEARN_BATCH_BUFFERS) holds each lane's values as one block.
+template <class T>
+void copy_lane(AlignedVector<T>& dst, int dS, int dl, const AlignedVector<T>& src, int sS, int sl, bool lane_major) {
+  const std::size_t rows = src.size() / static_cast<std::size_t>(sS);
+  for (std::size_t r = 0; r < rows; ++r) {
+    if (lane_major) dst[static_cast<std::size_t>(dl) * rows + r] = src[static_cast<std::size_t>(sl) * rows + r];
+    else dst[r * static_cast<std::size_t>(dS) + static_cast<std::size_t>(dl)] = src[r * static_cast<std::size_t>(sS) + static_cast<std::size_t>(sl)];
+  }
+}
+}  // namespace
+
+LearnerBatch::LearnerBatch(const LearnerBatch& src, std::span<const int> lanes)
+    : lanes_(static_cast<int>(lanes.size())),
+      stride_(padded_lanes(lanes_)),
+      shape_(src.shape_),
+      system_(src.system_),
+      axis_index_(src.axis_index_),
+      axis_sign_(src.axis_sign_) {
+  if (lanes.empty()) throw ValidationError("batch", "needs at least one learner");
+  for (int l : lanes) params_.push_back(src.params(l));
+  allocate_buffers();
+  results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
+  for (int c = 0; c < lanes_; ++c) {
+    const int l = lanes[static_cast<std::size_t>(c)];
+    results[static_cast<std::size_t>(c)] = src.results[static_cast<std::size_t>(l)];
+#define HYBRIDLEARN_COPY_LANE(name, type, rows, init, role, doc) \
+  copy_lane(name, stride_, c, src.name, src.stride_, l, std::string_view(#name) == "flight_recip");
+#define HYBRIDLEARN_COPY_TUNE_LANE(name, type, rows, init, role, doc) \
+  copy_lane(tune.name, stride_, c, src.tune.name, src.stride_, l, false);
+    HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_COPY_LANE)
+    HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_COPY_TUNE_LANE)
+#undef HYBRIDLEARN_COPY_LANE
+#undef HYBRIDLEARN_COPY_TUNE_LANE
+  }
+}
+
+LearnerBatch LearnerBatch::clone_lanes(std::span<const int> lanes) const { return LearnerBatch(*this, lanes); }
 
 // Validates each lane's parameters and problem against the batch's shape and returns its E(beta);
 // errors name "learner <i>: ...".

@@ -44,6 +44,7 @@ void result_fields(IO& io, LaneResult& r) {
   io.field(r.explore_hits), io.field(r.greedy_rate), io.field(r.sim_time), io.field(r.integrator_steps);
   io.field(r.rhs_evals), io.field(r.corner_fallbacks), io.field(r.tune_trials), io.field(r.tune_accepted);
   io.field(r.tune_rate), io.field(r.tune_start), io.field(r.steady), io.field(r.steady_iterations);
+  io.field(r.checkpoint_rates), io.field(r.hits_to_target);
   io.field(r.failed), io.field(r.failure);
 }
 
@@ -64,6 +65,10 @@ class Writer {
     raw(s.data(), s.size());
   }
   void field(const std::string& s) { str(s); }
+  void field(const std::vector<double>& v) {
+    pod<std::uint64_t>(v.size());
+    raw(v.data(), v.size() * sizeof(double));
+  }
   void field(long v) { pod<std::int64_t>(v); }
   void field(bool v) { pod<std::uint8_t>(v ? 1 : 0); }
   template <class T>
@@ -95,6 +100,12 @@ class Reader {
     return s;
   }
   void field(std::string& s) { s = str("a failure message", 1 << 16); }
+  void field(std::vector<double>& v) {
+    const auto n = pod<std::uint64_t>("a checkpoint count");
+    if (n > (1u << 26)) throw ValidationError(who_, "is corrupt (a checkpoint count of " + std::to_string(n) + ")");
+    v.resize(static_cast<std::size_t>(n));
+    raw(v.data(), v.size() * sizeof(double), "checkpoint rates");
+  }
   void field(long& v) { v = static_cast<long>(pod<std::int64_t>("a result")); }
   void field(bool& v) { v = pod<std::uint8_t>("a result") != 0; }
   template <class T>

@@ -426,10 +426,45 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
   const Hit h = read_hit(b, lane);
   switch (b.phase[static_cast<std::size_t>(lane)]) {
     case LanePhase::evaluating: return evaluating_hit(b, h);
-    case LanePhase::tuning: return tuning_phase_hit(b, h);
-    default: return learning_hit(b, h, rate, rs);
+    case LanePhase::tuning: tuning_phase_hit(b, h); break;
+    default: learning_hit(b, h, rate, rs);
   }
+  pause_at_checkpoint(b, lane);
 }
+
+// A learning or tuning hit that is a checkpoint (LearnerParams::checkpoint_hits) leaves the lane
+// waiting, its next segment chosen, until train() has evaluated a copy of it. The hit that ends
+// learning is no checkpoint: the final evaluation measures that policy.
+void Learner::pause_at_checkpoint(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const long every = b.params(lane).checkpoint_hits;
+  const LanePhase ph = b.phase[L];
+  if (every <= 0 || b.hits[L] % every != 0 || (ph != LanePhase::learning && ph != LanePhase::tuning)) return;
+  b.resume_phase[L] = ph;
+  b.phase[L] = LanePhase::paused;
+}
+
+// On a copy of a paused lane: the frozen greedy evaluation from where the lane stands.
+void Learner::begin_checkpoint_evaluation(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  b.phase[L] = LanePhase::evaluating;
+  b.eval_hits[L] = 0;
+  b.eval_t0[L] = b.t[L];
+  b.eval_r0[L] = b.x[b.at(b.system().reward_row(), lane)];
+  begin_segment(b, lane, b.beta[L], decide(b, lane, b.beta[L], false));
+}
+
+namespace {
+// hits_to_target's bookkeeping after one more evaluation at learning hit `hits`: target_since is
+// the first of the unbroken run of evaluations at >= target_rate that ends here (-1: none).
+long target_run(LearnerBatch& b, int lane, double rate) {
+  const auto L = static_cast<std::size_t>(lane);
+  std::int64_t& since = b.target_since[L];
+  if (!(rate >= b.params(lane).target_rate)) since = -1;
+  else if (since < 0) since = b.hits[L];
+  return since;
+}
+}  // namespace
 
 void Learner::start_evaluation(LearnerBatch& b, const Hit& h) {
   const auto L = static_cast<std::size_t>(h.lane);
@@ -451,6 +486,7 @@ void Learner::evaluating_hit(LearnerBatch& b, const Hit& h) {
   if (e >= P.eval_burn_in_hits + P.eval_hits) {
     b.fill_result(h.lane);
     b.results[L].greedy_rate = (h.r - b.eval_r0[L]) / (h.t - b.eval_t0[L]);
+    if (P.checkpoint_hits > 0) b.results[L].hits_to_target = target_run(b, h.lane, b.results[L].greedy_rate);
     b.phase[L] = LanePhase::done;
     trace_hit(b, h, b.hits[L] + e, Decision{b.xi[L], false, 0.0}, true);
     return;
@@ -609,10 +645,39 @@ bool Learner::start_tuning_if_due(LearnerBatch& b, const Hit& h, long n) {
   return true;
 }
 
+namespace {
+// The paused lanes' checkpoints: one batch of copies evaluates them all (the same integrator;
+// its per-lane state lives in the batch, so the originals resume exactly), and each original
+// records its rate.
+void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
+  LearnerBatch copy = b.clone_lanes(lanes);
+  Learner evaluator;
+  for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_checkpoint_evaluation(copy, c);
+  integrator.run(copy, evaluator);
+  for (int c = 0; c < copy.lanes(); ++c) {
+    const LaneResult& r = copy.results[static_cast<std::size_t>(c)];
+    const double rate = r.failed ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
+    const int l = lanes[static_cast<std::size_t>(c)];
+    b.results[static_cast<std::size_t>(l)].checkpoint_rates.push_back(rate);
+    target_run(b, l, rate);
+  }
+}
+}  // namespace
+
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace) {
   Learner learner(trace);
   learner.start(batch);
   integrator.run(batch, learner);
+  std::vector<int> paused;
+  while (true) {  // until no lane waits at a checkpoint
+    paused.clear();
+    for (int l = 0; l < batch.lanes(); ++l)
+      if (batch.phase[static_cast<std::size_t>(l)] == LanePhase::paused) paused.push_back(l);
+    if (paused.empty()) return;
+    evaluate_checkpoints(batch, paused, integrator);
+    for (int l : paused) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
+    integrator.run(batch, learner);
+  }
 }
 
 }  // namespace hybridlearn

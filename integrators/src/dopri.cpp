@@ -54,7 +54,7 @@ struct BatchedDopriIntegrator::Work {
   int n = 0, S = 0, m = 0, np = 0;
   bool dense = false;  // keep each step's start (y0, k1) for dense output: general flows only
   const HybridSystem* sys = nullptr;
-  AlignedVector<double> k[7], ytmp, ynew, hh, err, h;
+  AlignedVector<double> k[7], ytmp, ynew, hh, err;  // the step size itself is the batch's step_h
   AlignedVector<std::int64_t> seg_steps;
   AlignedVector<double> y0, k1;  // the last accepted step's start, for dense output
   // compact scratch for recomputing k1 of lanes that start a new segment
@@ -71,7 +71,7 @@ struct BatchedDopriIntegrator::Work {
     const auto N = static_cast<std::size_t>(n) * S, L = static_cast<std::size_t>(S);
     for (auto& v : k) v.assign(N, 0.0);
     for (auto* v : {&ytmp, &ynew, &cx, &cdx}) v->assign(N, 0.0);
-    for (auto* v : {&hh, &err, &h}) v->assign(L, 0.0);
+    for (auto* v : {&hh, &err}) v->assign(L, 0.0);
     y0.assign(dense ? N : 0, 0.0);
     k1.assign(dense ? N : 0, 0.0);
     seg_steps.assign(L, 0);
@@ -96,7 +96,7 @@ void BatchedDopriIntegrator::start_segments(LearnerBatch& b, const SegmentPlan&,
   for (int l : lanes) {
     const auto L = static_cast<std::size_t>(l);
     w.seg_steps[L] = 0;
-    if (!(w.h[L] > 0.0)) w.h[L] = options_.h_init;
+    if (!(b.step_h[L] > 0.0)) b.step_h[L] = options_.h_init;
   }
   const int n = w.n, S = w.S, nc = static_cast<int>(lanes.size()), C = padded_lanes(nc);
   const double* params = w.np ? b.sys_params.data() : nullptr;
@@ -123,7 +123,7 @@ void BatchedDopriIntegrator::step(LearnerBatch& b, const SegmentPlan& plan, std:
   std::fill(w.hh.begin(), w.hh.end(), 0.0);  // lanes not stepping stay where they are
   for (int l : lanes) {
     const auto L = static_cast<std::size_t>(l);
-    w.hh[L] = std::min(w.h[L], plan.t_end[L] - b.t[L]);
+    w.hh[L] = std::min(b.step_h[L], plan.t_end[L] - b.t[L]);
   }
   // Only the blocks of kLanePad lanes that hold a stepping lane: lanes that finished early (or
   // wait at a hit) would otherwise cost the whole batch's width until the last lane is done.
@@ -184,13 +184,13 @@ void BatchedDopriIntegrator::finish_step(LearnerBatch& b, const SegmentPlan& pla
   if (err <= 1.0) {
     accept(b, plan, l, err, r);
   } else {
-    w.h[L] = w.hh[L] * std::max(0.2, 0.9 * std::pow(err, -0.2));
+    b.step_h[L] = w.hh[L] * std::max(0.2, 0.9 * std::pow(err, -0.2));
     r.end[L] = StepEnd::rejected;
   }
   if (++w.seg_steps[L] > options_.max_steps_per_segment)
     r.fail(l, LaneFailure::too_many_steps);
-  else if (w.h[L] < options_.h_min * std::max(1.0, std::abs(b.t[L])))
-    r.fail(l, LaneFailure::step_below_h_min, w.h[L]);
+  else if (b.step_h[L] < options_.h_min * std::max(1.0, std::abs(b.t[L])))
+    r.fail(l, LaneFailure::step_below_h_min, b.step_h[L]);
 }
 
 void BatchedDopriIntegrator::accept(LearnerBatch& b, const SegmentPlan& plan, int l, double err, StepReport& r) {
@@ -210,7 +210,7 @@ void BatchedDopriIntegrator::accept(LearnerBatch& b, const SegmentPlan& plan, in
   b.t[L] = last ? plan.t_end[L] : b.t[L] + hh;
   const double grow = err == 0.0 ? 5.0 : std::min(5.0, std::max(0.2, 0.9 * std::pow(err, -0.2)));
   // Do not let a short final step shrink the next segment's first step.
-  w.h[L] = last ? std::max(w.h[L], hh * grow) : hh * grow;
+  b.step_h[L] = last ? std::max(b.step_h[L], hh * grow) : hh * grow;
   r.end[L] = last ? StepEnd::reached_end : StepEnd::moved;
 }
 

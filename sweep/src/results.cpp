@@ -24,12 +24,13 @@ std::string num(double v) {
 }
 
 const std::vector<std::string> kBefore = {"learner", "point", "trial", "seed"};
-const std::vector<std::string> kAfter = {"status",        "converged",    "iterations",       "greedy_rate",
+const std::vector<std::string> kAfter = {"status",        "periodic",     "periodic_iterations", "greedy_rate",
                                          "pct_reference", "pct_bound",    "learning_hits",    "explore_hits",
                                          "sim_time",      "integrator_steps", "rhs_evals",    "corner_fallbacks",
-                                         "steady",        "steady_iterations"};
-// The two steady columns come last of kAfter: 0/1 and a hit count exactly when steady.
-constexpr std::size_t kSteadyColumns = 2;
+                                         "steady",        "steady_iterations", "hits_to_target"};
+// The steady pair and hits_to_target come last of kAfter: 0/1 and a hit count exactly when
+// steady, then a hit count or empty.
+constexpr std::size_t kTailColumns = 3;
 
 bool parse_int(const std::string& s, long long lo, long long hi) {
   if (s.empty() || s.size() > 20) return false;
@@ -96,6 +97,7 @@ std::string format_result_row(int learner, int point, int trial, const std::vect
        std::to_string(r.integrator_steps) + "," + std::to_string(r.rhs_evals) + "," +
        std::to_string(r.corner_fallbacks);
   s += r.steady ? ",1," + std::to_string(r.steady_iterations) : ",0,";
+  s += "," + (r.hits_to_target >= 0 ? std::to_string(r.hits_to_target) : std::string());
   if (wall_time) s += "," + num(r.wall_time);
   s += "," + csv_quote(r.failure) + "\n";
   return s;
@@ -186,19 +188,21 @@ ResultsTable parse_results(const std::string& text, const std::string& file, con
     const std::size_t k = columns.size() - kAfter.size() - 1 - (columns[columns.size() - 2] == "wall_s" ? 1 : 0);
     const std::string& status = f[k];
     if (status != "ok" && status != "failed") throw ValidationError(where, "status '" + status.substr(0, 40) + "' is not ok or failed");
-    if (f[k + 1] != "0" && f[k + 1] != "1") throw ValidationError(where, "converged must be 0 or 1");
+    if (f[k + 1] != "0" && f[k + 1] != "1") throw ValidationError(where, "periodic must be 0 or 1");
     if ((f[k + 1] == "1") != !f[k + 2].empty() || (!f[k + 2].empty() && !parse_int(f[k + 2], 0, 1LL << 62)))
-      throw ValidationError(where, "iterations must be an integer exactly when converged is 1");
+      throw ValidationError(where, "periodic_iterations must be an integer exactly when periodic is 1");
     for (std::size_t j = k + 3; j < k + 6; ++j)
       if (!f[j].empty() && !parse_real(f[j])) throw ValidationError(where, "column " + columns[j] + " is not a number");
-    for (std::size_t j = k + 6; j < k + kAfter.size() - kSteadyColumns; ++j) {
+    for (std::size_t j = k + 6; j < k + kAfter.size() - kTailColumns; ++j) {
       const bool ok = columns[j] == "sim_time" ? parse_real(f[j]) : parse_int(f[j], 0, 1LL << 62);
       if (!ok) throw ValidationError(where, "column " + columns[j] + " is not a number");
     }
-    const std::size_t st = k + kAfter.size() - kSteadyColumns;
+    const std::size_t st = k + kAfter.size() - kTailColumns;
     if (f[st] != "0" && f[st] != "1") throw ValidationError(where, "steady must be 0 or 1");
     if ((f[st] == "1") != !f[st + 1].empty() || (!f[st + 1].empty() && !parse_int(f[st + 1], 0, 1LL << 62)))
       throw ValidationError(where, "steady_iterations must be an integer exactly when steady is 1");
+    if (!f[st + 2].empty() && !parse_int(f[st + 2], 0, 1LL << 62))
+      throw ValidationError(where, "hits_to_target must be empty or a non-negative integer");
     if (columns[columns.size() - 2] == "wall_s" && !parse_real(f[f.size() - 2]))
       throw ValidationError(where, "column wall_s is not a number");
     if (!t.rows.emplace(learner, line + "\n").second)

@@ -67,6 +67,8 @@ void expect_same_results(const LaneResult& a, const LaneResult& b, const std::st
   EXPECT_EQ(a.converged, b.converged) << what;
   EXPECT_EQ(a.steady, b.steady) << what;
   EXPECT_EQ(a.steady_iterations, b.steady_iterations) << what;
+  EXPECT_EQ(a.checkpoint_rates, b.checkpoint_rates) << what;
+  EXPECT_EQ(a.hits_to_target, b.hits_to_target) << what;
   EXPECT_EQ(a.failed, b.failed) << what;
   EXPECT_EQ(a.failure, b.failure) << what;
   const long ints_a[] = {a.iterations, a.learning_hits, a.explore_hits, a.integrator_steps, a.rhs_evals,
@@ -234,7 +236,7 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
     if (role == BufferRole::state || role == BufferRole::stat) perturb(v), ++restored;
   });
   LaneResult& slot = changed.results[1];
-  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, 2400, true, true, 1.5, "lost"};
+  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, 2400, {0.25, 0.5}, 2100, true, true, 1.5, "lost"};
   std::stringstream file;
   save_batch_state(changed, file);
   LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));

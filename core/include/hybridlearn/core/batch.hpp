@@ -22,7 +22,9 @@
 namespace hybridlearn {
 
 // tuning: converged, Q frozen, the cycle's parameters tuned (LearnerParams::tune_*), then evaluating.
-enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed };
+// paused: waiting at a checkpoint (LearnerParams::checkpoint_hits) while a copy of the lane
+// evaluates its greedy policy; train() then returns it to resume_phase. Not active.
+enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed, paused };
 
 // What a lane reports when it is finished. Written into a preallocated slot per lane.
 struct LaneResult {
@@ -45,6 +47,12 @@ struct LaneResult {
   // at the same positive rate. steady_iterations: the first hit of the first window (-1: never).
   bool steady = false;
   long steady_iterations = -1;
+  // Checkpoints (LearnerParams::checkpoint_hits > 0): the frozen greedy rate at learning hits
+  // checkpoint_hits, 2 checkpoint_hits, ... (a failed evaluation: NaN), and hits_to_target, the
+  // first of them from which every later one and greedy_rate reach target_rate (-1: never, or
+  // no checkpoints). Counted in learning hits, tuning hits included.
+  std::vector<double> checkpoint_rates;
+  long hits_to_target = -1;
   bool failed = false;
   bool finished = false;       // set by train_parallel when the learner ran (false: cancelled before it started)
   double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)
@@ -88,6 +96,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(hit, std::int32_t, 1, -1, state, "(1) boundary hit by the last segment (0-based, -1 none)")              \
   X(seg_t0, double, 1, 0.0, state, "(1) time at the segment's start")                                        \
   X(seg_r0, double, 1, 0.0, state, "(1) reward accumulator at the segment's start")                          \
+  X(step_h, double, 1, 0.0, state, "(1) the adaptive integrator's next step size, carried across segments (0: none yet)") \
   /* ---- the problem, per lane (tuning rewrites controllers, normals and offsets) ---- */                   \
   X(controllers, double, s.k * s.n_input, 0.0, state, "(k*m) [xi*m + j] = u_xi(j)")                          \
   X(normals, double, s.eta * s.n_internal, 0.0, state, "(eta*n_I) [i*n_I + j] = d_i(j)")                     \
@@ -127,6 +136,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(win_explore0, std::int64_t, 1, 0, state, "(1) steady check: explore_hits there")                         \
   X(win_prev_rate, double, 1, 0.0, state, "(1) steady check: the last window's reward rate (0: none, or it explored)") \
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
+  X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a lane paused at a checkpoint returns to") \
   /* ---- statistics / convergence ---- */                                                                   \
   X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
   X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \
@@ -136,7 +146,8 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(eval_hits, std::int64_t, 1, 0, stat, "(1) evaluation hits so far")                                       \
   X(steps, std::int64_t, 1, 0, stat, "(1) integrator steps")                                                 \
   X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \
-  X(corner_fallbacks, std::int64_t, 1, 0, stat, "(1) hits with no controller inward at every near face")
+  X(corner_fallbacks, std::int64_t, 1, 0, stat, "(1) hits with no controller inward at every near face") \
+  X(target_since, std::int64_t, 1, -1, stat, "(1) first checkpoint of the current run at >= target_rate (-1: the last was below)")
 
 // The cycle tuning's buffers (core/src/tuning.cpp; parameter ids: offset i, eta + angle i,
 // 2 eta + controller a), the same X(...) form. All of it is state or stat: a run that is saved
@@ -228,8 +239,12 @@ class LearnerBatch {
   // Returns false when some boundary has no valid controller.
   bool rebuild_caches(int lane);
 
-  // Copies the lane's statistics into its result slot (all but greedy_rate and failure).
+  // Copies the lane's statistics into its result slot (all but greedy_rate, failure and the
+  // checkpoint fields).
   void fill_result(int lane);
+  // A new batch of copies of the listed lanes, every buffer and parameter as it is now (lane c of
+  // the copy = lanes[c]): a checkpoint evaluates such a copy while the original waits.
+  LearnerBatch clone_lanes(std::span<const int> lanes) const;
 
   std::vector<LaneResult> results;  // (lanes) preallocated result slots
 
@@ -240,6 +255,7 @@ class LearnerBatch {
   std::vector<LearnerParams> params_;
   std::vector<int> axis_index_;
   std::vector<double> axis_sign_;
+  LearnerBatch(const LearnerBatch& src, std::span<const int> lanes);  // clone_lanes
   void load_lane(int lane, const LearningProblem& p, const ValidSets& valid_sets, std::uint64_t seed);
   std::vector<ValidSets> validate_lanes(const std::vector<LearningProblem>& problems,
                                        const std::vector<LearnerParams>& params) const;

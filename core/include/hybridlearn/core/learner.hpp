@@ -49,6 +49,9 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
+  // On a copy of a lane paused at a checkpoint (LearnerBatch::clone_lanes): starts the frozen
+  // greedy evaluation from the lane's state; its greedy_rate is the checkpoint's rate.
+  void begin_checkpoint_evaluation(LearnerBatch& b, int lane);
   // (The pair and value variances, the caches and Q's one writer, set_q, are LearnerBatch's.)
 
  private:
@@ -59,6 +62,7 @@ class Learner final : public HitHandler {
   };
   // One hit of one lane, by phase (learning, tuning, evaluating).
   void process(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
+  static void pause_at_checkpoint(LearnerBatch& b, int lane);
   bool segment_ok(LearnerBatch& b, int lane);
   static Hit read_hit(const LearnerBatch& b, int lane);
   void learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rate_stride);
@@ -111,7 +115,8 @@ bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p
 // up to hit `last`; 0 when they are not periodic. The limit-cycle check.
 int cycle_period(const LearnerBatch& b, int lane, long last, int window);
 
-// Learns every lane to the end (learning, then greedy evaluation) and fills batch.results.
+// Learns every lane to the end (learning, then greedy evaluation) and fills batch.results; lanes
+// with checkpoints pause at each one while train() evaluates copies of them.
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr);
 
 }  // namespace hybridlearn

@@ -1,11 +1,13 @@
 #pragma once
 // results.csv of a sweep: one row per learner, sorted by learner index.
 //
-//   learner,point,trial,seed,<one column per grid key>,status,converged,iterations,greedy_rate,
-//   pct_reference,pct_bound,learning_hits,explore_hits,sim_time,integrator_steps,rhs_evals,
-//   corner_fallbacks[,wall_s],failure
+//   learner,point,trial,seed,<one column per grid key>,status,periodic,periodic_iterations,
+//   greedy_rate,pct_reference,pct_bound,learning_hits,explore_hits,sim_time,integrator_steps,
+//   rhs_evals,corner_fallbacks,steady,steady_iterations,hits_to_target[,wall_s],failure
 //
-// status is ok or failed; iterations is empty when not converged; pct_reference / pct_bound are
+// status is ok or failed; periodic / steady are the two convergence notions (docs/algorithm.md)
+// and their _iterations are empty when not reached; hits_to_target is empty without checkpoints
+// (learner.checkpoint_hits) or when the target was not held to the end; pct_reference / pct_bound are
 // 100 * greedy_rate over the system's first / second reference rate (empty when it has none);
 // wall_s is the wall time of the batch the learner ran in (shared by its lanes); failure is the
 // reason a failed lane gives (CSV-quoted). Numbers are printed with 17 significant digits, so a
