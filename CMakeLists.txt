@@ -77,6 +77,7 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/simulator.cpp
   core/src/trace_csv.cpp
   core/src/trainer.cpp
+  core/src/policy_search.cpp
   core/src/tuning.cpp)
 hybridlearn_layer(kernels kernels PUBLIC hybridlearn_core SOURCES
   kernels/src/brockett.cpp
@@ -144,7 +145,7 @@ set_source_files_properties(sweep/src/runner.cpp cli/main.cpp PROPERTIES COMPILE
   "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
 
 add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp
-                              cli/sweep.cpp cli/train.cpp)
+                              cli/sweep.cpp cli/train.cpp cli/search.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn_sweep hybridlearn_robot CLI11::CLI11 hybridlearn_warnings)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).

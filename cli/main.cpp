@@ -15,6 +15,7 @@
 #include "robot_emulator.hpp"
 #include "simulate.hpp"
 #include "sweep.hpp"
+#include "search.hpp"
 #include "train.hpp"
 
 namespace hl = hybridlearn;
@@ -48,6 +49,10 @@ int main(int argc, char** argv) {
   auto* train = app.add_subcommand("train", "Learn a system with Algorithm 1 and report the greedy policy's rate "
                                             "(a one-point sweep; every key of docs/sweeps.md is a flag)");
   hl::cli::add_train_options(*train, o);
+  hl::cli::SearchCliOptions sco;
+  auto* search = app.add_subcommand("search", "Search the learner's policy class directly (tables and offsets) for the "
+                                              "ceiling its controllers allow, per trial of the same flags as train");
+  hl::cli::add_search_options(*search, sco);
   auto* help = app.add_subcommand("help", "Reference: `hybridlearn help keys` prints every key with its type, default and range");
   std::string topic;
   help->add_option("topic", topic, "keys")->required()->check(CLI::IsMember({"keys"}));
@@ -75,6 +80,7 @@ int main(int argc, char** argv) {
   try {
     hl::active_simd_target();  // a bad HYBRIDLEARN_SIMD fails here, before any work
     if (*train) return hl::cli::run_train(o);
+    if (*search) return hl::cli::run_search(sco);
     if (*help) return std::printf("%s", hl::keys_markdown().c_str()) < 0 ? 1 : 0;
     if (*sim) return hl::cli::run_simulate(so);
     if (*sweep) return hl::cli::run_sweep_command(swo);

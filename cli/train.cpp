@@ -33,21 +33,6 @@ std::int64_t root_value(const char* key, const std::string& text) {
   }
 }
 
-// The one-point sweep the flags describe (errors name flags).
-SweepConfig train_config(const TrainOptions& o) {
-  Settings s = o.flags.given();
-  if (!s.count("system.name")) s["system.name"] = Setting{std::string("brockett"), 0};
-  const auto seed = static_cast<std::uint64_t>(root_value("seed", o.seed));
-  const int trials = static_cast<int>(root_value("trials", o.trials));
-  const int batch = static_cast<int>(root_value("batch", o.batch));
-  if (o.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
-  try {
-    return single_point_sweep(std::move(s), seed, trials, SeedScheme::train, batch);
-  } catch (const ValidationError& e) {
-    rethrow_as_flag(e);
-  }
-}
-
 struct Tally {
   std::vector<double> iters, steady_iters, target_hits, rates, pct, pct_bound;
   int failed = 0, not_conv = 0;
@@ -136,7 +121,22 @@ void write_results(const std::string& path, const SweepConfig& c, const std::vec
 
 }  // namespace
 
-void add_train_options(CLI::App& sub, TrainOptions& o) {
+// The one-point sweep the flags describe (errors name flags).
+SweepConfig train_config(const TrainOptions& o) {
+  Settings s = o.flags.given();
+  if (!s.count("system.name")) s["system.name"] = Setting{std::string("brockett"), 0};
+  const auto seed = static_cast<std::uint64_t>(root_value("seed", o.seed));
+  const int trials = static_cast<int>(root_value("trials", o.trials));
+  const int batch = static_cast<int>(root_value("batch", o.batch));
+  if (o.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
+  try {
+    return single_point_sweep(std::move(s), seed, trials, SeedScheme::train, batch);
+  } catch (const ValidationError& e) {
+    rethrow_as_flag(e);
+  }
+}
+
+void add_problem_options(CLI::App& sub, TrainOptions& o) {
   std::string systems;
   for (const auto& d : system_registry()) systems += (systems.empty() ? "" : ", ") + d.name;
   KeySpec system{"name", KeyType::choice};
@@ -149,13 +149,17 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
       ->capture_default_str();
   sub.add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
   sub.add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str();
+  o.flags.add(sub, "learner", learner_key_specs());
+  o.flags.add(sub, "integrator", integrator_keys());
+}
+
+void add_train_options(CLI::App& sub, TrainOptions& o) {
+  add_problem_options(sub, o);
   sub.add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
   sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   sub.add_option("--results", o.results, "Write every learner's row, as a sweep's results.csv has it, to this file");
   sub.add_option("--checkpoints", o.checkpoints,
                  "Write every learner's checkpoint rates (needs --checkpoint-hits > 0) to this CSV file");
-  o.flags.add(sub, "learner", learner_key_specs());
-  o.flags.add(sub, "integrator", integrator_keys());
 }
 
 int run_train(const TrainOptions& o) {

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "hybridlearn/sweep/config.hpp"
 #include "schema_flags.hpp"
 
 namespace hybridlearn::cli {
@@ -21,6 +22,11 @@ struct TrainOptions {
   SchemaFlags flags;
 };
 
+// The flags that describe learners (system, learner and integrator keys, seed, trials, threads,
+// batch): train's, and the policy search's.
+void add_problem_options(CLI::App& sub, TrainOptions& o);
+// The one-point sweep they describe (errors name flags).
+SweepConfig train_config(const TrainOptions& o);
 void add_train_options(CLI::App& sub, TrainOptions& o);
 int run_train(const TrainOptions& o);
 

@@ -445,7 +445,7 @@ void Learner::pause_at_checkpoint(LearnerBatch& b, int lane) {
 }
 
 // On a copy of a paused lane: the frozen greedy evaluation from where the lane stands.
-void Learner::begin_checkpoint_evaluation(LearnerBatch& b, int lane) {
+void Learner::begin_frozen_evaluation(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
   b.phase[L] = LanePhase::evaluating;
   b.eval_hits[L] = 0;
@@ -652,7 +652,7 @@ namespace {
 void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
   LearnerBatch copy = b.clone_lanes(lanes);
   Learner evaluator;
-  for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_checkpoint_evaluation(copy, c);
+  for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_frozen_evaluation(copy, c);
   integrator.run(copy, evaluator);
   for (int c = 0; c < copy.lanes(); ++c) {
     const LaneResult& r = copy.results[static_cast<std::size_t>(c)];

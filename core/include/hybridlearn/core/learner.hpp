@@ -49,9 +49,10 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
-  // On a copy of a lane paused at a checkpoint (LearnerBatch::clone_lanes): starts the frozen
-  // greedy evaluation from the lane's state; its greedy_rate is the checkpoint's rate.
-  void begin_checkpoint_evaluation(LearnerBatch& b, int lane);
+  // Starts the frozen greedy evaluation from where the lane stands (a copy of a lane paused at a
+  // checkpoint, or a policy search's candidate at its initial state); its result's greedy_rate
+  // is the rate measured.
+  void begin_frozen_evaluation(LearnerBatch& b, int lane);
   // (The pair and value variances, the caches and Q's one writer, set_q, are LearnerBatch's.)
 
  private:

@@ -28,7 +28,7 @@ struct RngState {
 // Well-known streams of one learner: the problem instance (controllers, initial boundaries) and
 // the learner's own choices are kept apart so that changing the learner mode does not change
 // the controllers drawn for a seed.
-enum class RngStream : std::uint64_t { instance = 0, learner = 1 };
+enum class RngStream : std::uint64_t { instance = 0, learner = 1, search = 2 };
 
 inline RngState rng_seed(std::uint64_t seed, RngStream stream) {
   std::uint64_t sm = seed ^ (0x632BE59BD9B4E019ull * (static_cast<std::uint64_t>(stream) + 1));

@@ -1,0 +1,24 @@
+#pragma once
+// `hybridlearn search`: the policy search (core/policy_search.hpp) for the learners `train` with
+// the same flags would run: per trial, the best boundary -> controller table and offsets found
+// for that trial's seeded problem, and its rate, the ceiling a learner's pct_ceiling divides by.
+#include <string>
+
+#include <CLI/CLI.hpp>
+
+#include "hybridlearn/core/policy_search.hpp"
+#include "train.hpp"
+
+namespace hybridlearn::cli {
+
+struct SearchCliOptions {
+  TrainOptions problem;  // system, learner, integrator keys, seed, trials, threads
+  SearchOptions search;
+  bool fixed_offsets = false;
+  std::string out;  // one CSV row per trial
+};
+
+void add_search_options(CLI::App& sub, SearchCliOptions& o);
+int run_search(const SearchCliOptions& o);
+
+}  // namespace hybridlearn::cli

@@ -1,0 +1,212 @@
+#include "hybridlearn/core/policy_search.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numbers>
+
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/core/learner.hpp"
+#include "hybridlearn/core/rng.hpp"
+
+namespace hybridlearn {
+namespace {
+
+}  // namespace
+
+void check_search_options(const SearchOptions& o) {
+  auto need = [](bool ok, const char* name, const char* rule) {
+    if (!ok) throw ValidationError(name, rule);
+  };
+  need(o.population >= 2, "population", "must be at least 2");
+  need(o.generations >= 1, "generations", "must be at least 1");
+  need(o.elite_fraction > 0.0 && o.elite_fraction <= 1.0, "elite_fraction", "must be in (0, 1]");
+  need(o.smoothing > 0.0 && o.smoothing <= 1.0, "smoothing", "must be in (0, 1]");
+  need(o.final_eval_hits >= 1, "final_eval_hits", "must be at least 1");
+  need(o.finalists >= 1, "finalists", "must be at least 1");
+  need(o.threads >= 0, "threads", "must be >= 0 (0 = all hardware threads)");
+  need(o.chunk_lanes >= 1, "chunk_lanes", "must be at least 1");
+}
+
+namespace {
+
+// The search distributions: a categorical over E(s) per boundary state, a normal per offset.
+struct Distribution {
+  int states = 0, k = 0, eta = 0;
+  std::vector<double> p;              // (states * k) probability of controller a at s; 0 outside E(s)
+  std::vector<double> mean, sd;       // (eta)
+  std::vector<double> lo, hi;         // (eta) the offsets' limits
+};
+
+Distribution initial_distribution(const LearnerBatch& one, bool search_offsets) {
+  const BatchShape& sh = one.shape();
+  Distribution d{sh.states(), sh.k, sh.eta, std::vector<double>(static_cast<std::size_t>(sh.pairs()), 0.0), {}, {}, {}, {}};
+  for (int s = 0; s < d.states; ++s) {
+    int valid = 0;
+    for (int a = 0; a < d.k; ++a) valid += one.is_valid(0, s, a);
+    for (int a = 0; a < d.k; ++a)
+      if (one.is_valid(0, s, a)) d.p[static_cast<std::size_t>(s * d.k + a)] = 1.0 / valid;
+  }
+  for (int i = 0; i < d.eta; ++i) {
+    const double lo = one.offset_min[one.at(i, 0)], hi = one.offset_max[one.at(i, 0)];
+    d.lo.push_back(lo);
+    d.hi.push_back(hi);
+    d.mean.push_back(search_offsets ? 0.5 * (lo + hi) : one.offsets[one.at(i, 0)]);
+    d.sd.push_back(search_offsets ? 0.25 * (hi - lo) : 0.0);
+  }
+  return d;
+}
+
+double normal(Rng& rng) {
+  const double u1 = 1.0 - rng.uniform(), u2 = rng.uniform();
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+}
+
+PolicyCandidate sample(const Distribution& d, const std::shared_ptr<const std::vector<double>>& pref, Rng& rng) {
+  PolicyCandidate c;
+  c.preference = pref;
+  for (int s = 0; s < d.states; ++s) {
+    const double draw = rng.uniform();
+    double acc = 0.0;
+    int pick = -1;
+    for (int a = 0; a < d.k; ++a) {
+      const double q = d.p[static_cast<std::size_t>(s * d.k + a)];
+      if (q <= 0.0) continue;
+      pick = a;  // the last valid one if rounding leaves acc below draw
+      acc += q;
+      if (acc > draw) break;
+    }
+    c.table.push_back(pick);
+  }
+  for (int i = 0; i < d.eta; ++i) {
+    const auto I = static_cast<std::size_t>(i);
+    const double h = d.sd[I] > 0.0 ? d.mean[I] + d.sd[I] * normal(rng) : d.mean[I];
+    c.offsets.push_back(std::clamp(h, d.lo[I], d.hi[I]));
+  }
+  return c;
+}
+
+// The candidate as the learner's frozen state: Q(s, a) = preference + 2 [a = table(s)], so the
+// greedy choice is table(s), and at a corner the most preferred allowed controller.
+void load_candidate(LearnerBatch& b, int lane, const PolicyCandidate& c) {
+  const BatchShape& sh = b.shape();
+  for (int s = 0; s < sh.states(); ++s)
+    for (int a = 0; a < sh.k; ++a)
+      if (b.is_valid(lane, s, a))
+        b.set_q(lane, s, a, (*c.preference)[static_cast<std::size_t>(s * sh.k + a)] +
+                                (a == c.table[static_cast<std::size_t>(s)] ? 2.0 : 0.0));
+  for (int i = 0; i < sh.eta; ++i) b.offsets[b.at(i, lane)] = c.offsets[static_cast<std::size_t>(i)];
+}
+
+void update(Distribution& d, const std::vector<const PolicyCandidate*>& elite, double w, bool search_offsets) {
+  const double n = static_cast<double>(elite.size());
+  for (int s = 0; s < d.states; ++s) {
+    std::vector<double> freq(static_cast<std::size_t>(d.k), 0.0);
+    for (const PolicyCandidate* c : elite) freq[static_cast<std::size_t>(c->table[static_cast<std::size_t>(s)])] += 1.0 / n;
+    for (int a = 0; a < d.k; ++a) {
+      double& q = d.p[static_cast<std::size_t>(s * d.k + a)];
+      if (q > 0.0 || freq[static_cast<std::size_t>(a)] > 0.0) q = w * freq[static_cast<std::size_t>(a)] + (1.0 - w) * q;
+    }
+  }
+  if (!search_offsets) return;
+  for (int i = 0; i < d.eta; ++i) {
+    const auto I = static_cast<std::size_t>(i);
+    double m = 0.0, v = 0.0;
+    for (const PolicyCandidate* c : elite) m += c->offsets[I] / n;
+    for (const PolicyCandidate* c : elite) v += (c->offsets[I] - m) * (c->offsets[I] - m) / n;
+    d.mean[I] = w * m + (1.0 - w) * d.mean[I];
+    // A floor keeps the offsets searching after the elite agree.
+    d.sd[I] = std::max(w * std::sqrt(v) + (1.0 - w) * d.sd[I], 1e-3 * (d.hi[I] - d.lo[I]));
+  }
+}
+
+// Keeps the `n` fittest candidates (failed ones never) of pool and batch.
+void keep_fittest(std::vector<PolicyCandidate>& pool, const std::vector<PolicyCandidate>& batch, int n) {
+  for (const auto& c : batch)
+    if (std::isfinite(c.fitness)) pool.push_back(c);
+  std::stable_sort(pool.begin(), pool.end(), [](const auto& a, const auto& b) { return a.fitness > b.fitness; });
+  if (static_cast<int>(pool.size()) > n) pool.resize(static_cast<std::size_t>(n));
+}
+
+}  // namespace
+
+std::vector<double> evaluate_policies(const LearningProblem& problem, const LearnerParams& params,
+                                      const IntegratorFactory& make_integrator,
+                                      const std::vector<PolicyCandidate>& candidates, const SearchOptions& o,
+                                      long* hits) {
+  check_search_options(o);
+  const LearnerBatch one({problem}, {params}, {0});
+  const int n = static_cast<int>(candidates.size()), C = o.chunk_lanes;
+  std::vector<double> rates(static_cast<std::size_t>(n), -std::numeric_limits<double>::infinity());
+  tbb::enumerable_thread_specific<std::unique_ptr<SegmentIntegrator>> integrators([&] { return make_integrator(); });
+  std::atomic<long> total{0};
+  auto run_chunk = [&](int lo) {
+    const int hi = std::min(n, lo + C);
+    LearnerBatch b = one.clone_lanes(std::vector<int>(static_cast<std::size_t>(hi - lo), 0));
+    Learner evaluator;
+    for (int l = 0; l < hi - lo; ++l) {
+      load_candidate(b, l, candidates[static_cast<std::size_t>(lo + l)]);
+      evaluator.begin_frozen_evaluation(b, l);
+    }
+    integrators.local()->run(b, evaluator);
+    long h = 0;
+    for (int l = 0; l < hi - lo; ++l) {
+      const LaneResult& r = b.results[static_cast<std::size_t>(l)];
+      if (!r.failed) rates[static_cast<std::size_t>(lo + l)] = r.greedy_rate;
+      h += b.eval_hits[static_cast<std::size_t>(l)];
+    }
+    total += h;
+  };
+  tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, (n + C - 1) / C, 1), [&](const tbb::blocked_range<int>& r) {
+      for (int c = r.begin(); c != r.end(); ++c) run_chunk(c * C);
+    });
+  });
+  if (hits) *hits += total.load();
+  return rates;
+}
+
+SearchResult search_policy(const LearningProblem& problem, const LearnerParams& params,
+                           const IntegratorFactory& make_integrator, const SearchOptions& o, std::uint64_t seed) {
+  check_search_options(o);
+  const LearnerBatch one({problem}, {params}, {0});
+  Distribution d = initial_distribution(one, o.search_offsets);
+  Rng rng(seed, RngStream::search);
+  const int n_elite = std::max(1, static_cast<int>(std::lround(o.elite_fraction * o.population)));
+  SearchResult res;
+  std::vector<PolicyCandidate> pool;
+  for (int g = 0; g < o.generations; ++g) {
+    const auto pref = std::make_shared<const std::vector<double>>(d.p);
+    std::vector<PolicyCandidate> gen;
+    for (int c = 0; c < o.population; ++c) gen.push_back(sample(d, pref, rng));
+    const std::vector<double> fit = evaluate_policies(problem, params, make_integrator, gen, o, &res.hits);
+    for (std::size_t c = 0; c < gen.size(); ++c) gen[c].fitness = fit[c];
+    res.evaluations += o.population;
+    std::vector<const PolicyCandidate*> order;
+    for (const auto& c : gen)
+      if (std::isfinite(c.fitness)) order.push_back(&c);
+    std::stable_sort(order.begin(), order.end(), [](auto* a, auto* b) { return a->fitness > b->fitness; });
+    res.generation_best.push_back(order.empty() ? -std::numeric_limits<double>::infinity() : order.front()->fitness);
+    if (static_cast<int>(order.size()) > n_elite) order.resize(static_cast<std::size_t>(n_elite));
+    if (!order.empty()) update(d, order, o.smoothing, o.search_offsets);
+    keep_fittest(pool, gen, o.finalists);
+  }
+  if (pool.empty()) throw Error("policy search: every candidate failed (see the learner's failure reasons with train)");
+  LearnerParams final_params = params;
+  final_params.eval_hits = o.final_eval_hits;
+  const std::vector<double> final_rates = evaluate_policies(problem, final_params, make_integrator, pool, o, &res.hits);
+  res.evaluations += static_cast<long>(pool.size());
+  const auto best = std::max_element(final_rates.begin(), final_rates.end()) - final_rates.begin();
+  res.best = pool[static_cast<std::size_t>(best)];
+  res.ceiling = final_rates[static_cast<std::size_t>(best)];
+  return res;
+}
+
+}  // namespace hybridlearn
