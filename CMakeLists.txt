@@ -116,7 +116,8 @@ hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hy
   systems/src/brockett.cpp
   systems/src/scooter.cpp
   systems/src/registry.cpp
-  systems/src/serpent.cpp)
+  systems/src/serpent.cpp
+  systems/src/serpent_library.cpp)
 hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
   sweep/src/config.cpp
   sweep/src/point.cpp

@@ -97,20 +97,9 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
   Rng rng(seed, RngStream::instance);
   LearningProblem p;
   p.system = system;
-  const int k = setup.controllers;
-  p.controllers.inputs.resize(k, N);
-  for (int a = 0; a < k; ++a)
-    for (int j = 0; j < N; ++j) p.controllers.inputs(a, j) = rng.uniform(-1.0, 1.0);
-  // The paper's constraint "a positive and a negative controller for each element", by
-  // construction: controller 2j gets component j made positive (valid at the -e_j boundary,
-  // d.u = -u_j < 0), controller 2j+1 negative (valid at +e_j). Only the sign is forced, so the
-  // magnitude stays uniform; an exact 0 (d.u = 0 is not inward) becomes the far end, +-1.
-  for (int j = 0; j < N; ++j) {
-    double& pos = p.controllers.inputs(2 * j, j);
-    double& neg = p.controllers.inputs(2 * j + 1, j);
-    pos = pos == 0.0 ? 1.0 : std::abs(pos);
-    neg = neg == 0.0 ? -1.0 : -std::abs(neg);
-  }
+  // The paper's constraint "a positive and a negative controller for each element" holds by
+  // construction in every library: controllers 2j and 2j+1 have component j > 0 and < 0.
+  p.controllers.inputs = draw_serpent_controllers(setup.library, N, setup.controllers, rng);
   p.boundaries = BoundarySet::axis_aligned(system->lower(), system->upper(), setup.offset_min_fraction);
   if (setup.random_offsets)
     for (int i = 0; i < p.boundaries.size(); ++i)
@@ -130,6 +119,7 @@ SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
   setup.controllers = k.has("controllers") ? k.count("controllers") : 21 * setup.links;
   setup.offset_min_fraction = k.real("offset_min_fraction");
   setup.random_offsets = k.boolean("random_offsets");
+  setup.library = parse_serpent_library(k.choice("library"));
   setup.length = Eigen::VectorXd::Constant(setup.links, k.real("length"));
   setup.mass = Eigen::VectorXd::Constant(setup.links, k.real("mass"));
   setup.drag_coeff = Eigen::VectorXd::Constant(setup.links, k.real("drag_coeff"));
@@ -143,7 +133,8 @@ SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
   b.make_problem = [setup, sys](std::uint64_t seed) { return make_serpent_problem(setup, seed, sys); };
   b.shape_key = "serpent/" + std::to_string(setup.links) + "/" + std::to_string(setup.controllers) + "/" + drag;
   b.summary = "links=" + std::to_string(setup.links) + " eta=" + std::to_string(2 * setup.links) +
-              " k=" + std::to_string(setup.controllers) + " drag=" + drag;
+              " k=" + std::to_string(setup.controllers) + " drag=" + drag +
+              " library=" + k.choice("library");
   b.learner_defaults = serpent_learner_params;
   b.default_integrator = "dopri";
   return b;
@@ -162,6 +153,8 @@ const SystemDescriptor& serpent_descriptor() {
          controllers,
          key_choice("drag", {"componentwise", "isotropic", "prose", "literal"}, "componentwise",
                     "reading of the fin drag (13) (docs/systems.md)"),
+         key_choice("library", {"random", "pairs", "wave", "sparse"}, "random",
+                    "primitive controller library (docs/systems.md, Controller libraries)"),
          key_real("offset_min_fraction", SerpentSetup{}.offset_min_fraction,
                   "boundaries stay at least this fraction of pi from the centre", 0, 1, true, false),
          key_bool("random_offsets", SerpentSetup{}.random_offsets, "initial offsets uniform in (0, pi); false: at +-pi"),

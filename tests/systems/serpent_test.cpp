@@ -4,6 +4,7 @@
 
 #include "test_util.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -14,6 +15,7 @@
 #include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/systems/registry.hpp"
 
 namespace hybridlearn {
 namespace {
@@ -200,6 +202,150 @@ TEST(Serpent, BadSetupNamesTheCulprit) {
     else
       EXPECT_EQ(culprit_of(with(field, v)), names[field]);
   }
+}
+
+// ---- controller libraries ----------------------------------------------------------------------
+
+constexpr SerpentLibrary kAllLibraries[] = {SerpentLibrary::random, SerpentLibrary::pairs, SerpentLibrary::wave,
+                                            SerpentLibrary::sparse};
+
+Eigen::MatrixXd library_controllers(SerpentLibrary lib, int N, int k, std::uint64_t seed) {
+  SerpentSetup s = setup_for(N, k);
+  s.library = lib;
+  return make_serpent_problem(s, seed, serpent(N)).controllers.inputs;
+}
+
+int nonzeros(const Eigen::MatrixXd& u, int a) { return static_cast<int>((u.row(a).array() != 0.0).count()); }
+
+TEST(Serpent, LibraryNamesRoundTrip) {
+  for (SerpentLibrary l : kAllLibraries) EXPECT_EQ(parse_serpent_library(to_string(l)), l);
+  EXPECT_EQ(to_string(SerpentLibrary::wave), "wave");
+  EXPECT_EQ(SerpentSetup{}.library, SerpentLibrary::random);
+  EXPECT_EQ(culprit_of([] { parse_serpent_library("foo"); }), "library");
+}
+
+// The default library is the paper's draw, redone here from the generator: k x N uniforms row by
+// row, component j of controllers 2j / 2j+1 made positive / negative, then the 2N offsets.
+TEST(Serpent, RandomLibraryIsThePaperDraw) {
+  for (int N : {1, 3, 15})
+    for (std::uint64_t seed : {0u, 1u, 77u}) {
+      const int k = 21 * N;
+      Rng r(seed, RngStream::instance);
+      Eigen::MatrixXd u(k, N);
+      for (int a = 0; a < k; ++a)
+        for (int j = 0; j < N; ++j) u(a, j) = r.uniform(-1.0, 1.0);
+      for (int j = 0; j < N; ++j) {
+        u(2 * j, j) = std::abs(u(2 * j, j));
+        u(2 * j + 1, j) = -std::abs(u(2 * j + 1, j));
+      }
+      const LearningProblem p = make_serpent_problem(setup_for(N, k), seed, serpent(N));
+      EXPECT_EQ(p.controllers.inputs, u) << "N " << N << " seed " << seed;
+      for (int i = 0; i < 2 * N; ++i)
+        EXPECT_EQ(p.boundaries.offsets[i], std::max(p.boundaries.offset_min[i], r.uniform(0.0, std::numbers::pi)));
+      EXPECT_EQ(library_controllers(SerpentLibrary::random, N, k, seed), u);
+    }
+}
+
+// Every library: k rows of N components in [-1, 1], controller 2j inward at face -e_j (u_j > 0)
+// and 2j+1 at +e_j (u_j < 0), so condition (3) holds and validate_problem accepts the problem.
+TEST(Serpent, EveryLibraryHasAnInwardControllerAtEveryFace) {
+  for (SerpentLibrary lib : kAllLibraries)
+    for (int N : {2, 5, 15})
+      for (int k : {2 * N, 2 * N + 1, 21 * N})
+        for (std::uint64_t seed = 0; seed < 10; ++seed) {
+          SerpentSetup s = setup_for(N, k);
+          s.library = lib;
+          const LearningProblem p = make_serpent_problem(s, seed, serpent(N));
+          const Eigen::MatrixXd& u = p.controllers.inputs;
+          const std::string where = std::string(to_string(lib)) + " N " + std::to_string(N) + " k " +
+                                    std::to_string(k) + " seed " + std::to_string(seed);
+          ASSERT_EQ(u.rows(), k) << where;
+          ASSERT_EQ(u.cols(), N) << where;
+          EXPECT_LE(u.cwiseAbs().maxCoeff(), 1.0) << where;
+          for (int j = 0; j < N; ++j) {
+            EXPECT_GT(u(2 * j, j), 0.0) << where << " joint " << j;
+            EXPECT_LT(u(2 * j + 1, j), 0.0) << where << " joint " << j;
+          }
+          EXPECT_NO_THROW(validate_problem(p)) << where;
+        }
+}
+
+TEST(Serpent, SparseControllersMoveOneJoint) {
+  const Eigen::MatrixXd u = library_controllers(SerpentLibrary::sparse, 15, 315, 4);
+  std::vector<int> used(15, 0);
+  for (int a = 0; a < 315; ++a) {
+    ASSERT_EQ(nonzeros(u, a), 1) << "controller " << a;
+    Eigen::Index j = 0;
+    EXPECT_GT(u.row(a).cwiseAbs().maxCoeff(&j), 0.0);
+    if (a >= 30) ++used[static_cast<std::size_t>(j)];
+  }
+  for (int j = 0; j < 15; ++j) EXPECT_GT(used[static_cast<std::size_t>(j)], 0) << "free controllers skip joint " << j;
+}
+
+TEST(Serpent, PairControllersMoveTwoJointsAtOneSpeed) {
+  for (int N : {2, 3, 15}) {
+    const Eigen::MatrixXd u = library_controllers(SerpentLibrary::pairs, N, 21 * N, 5);
+    bool mixed_signs = false;
+    for (int a = 0; a < u.rows(); ++a) {
+      ASSERT_EQ(nonzeros(u, a), 2) << "N " << N << " controller " << a;
+      std::vector<double> v;
+      for (int j = 0; j < N; ++j)
+        if (u(a, j) != 0.0) v.push_back(u(a, j));
+      EXPECT_EQ(std::abs(v[0]), std::abs(v[1])) << "N " << N << " controller " << a;
+      mixed_signs |= v[0] * v[1] < 0.0;
+    }
+    EXPECT_TRUE(mixed_signs) << "N " << N;
+  }
+  EXPECT_EQ(culprit_of([] { library_controllers(SerpentLibrary::pairs, 1, 2, 1); }), "library");
+}
+
+// A sampled sine u_i = A sin(w i + phi) obeys u_{i+1} + u_{i-1} = 2 cos(w) u_i. Fit c = 2 cos w,
+// check the recurrence, w = 2 pi / lambda in [pi / N, pi] and the implied amplitude A in (0, 1].
+TEST(Serpent, WaveControllersAreSampledSines) {
+  const int N = 15;
+  const Eigen::MatrixXd u = library_controllers(SerpentLibrary::wave, N, 315, 6);
+  int amplitudes_checked = 0;
+  for (int a = 0; a < u.rows(); ++a) {
+    double num = 0.0, den = 0.0;
+    for (int i = 1; i + 1 < N; ++i) {
+      num += (u(a, i + 1) + u(a, i - 1)) * u(a, i);
+      den += u(a, i) * u(a, i);
+    }
+    const double c = num / den;
+    for (int i = 1; i + 1 < N; ++i)
+      ASSERT_NEAR(u(a, i + 1) + u(a, i - 1), c * u(a, i), 1e-9) << "controller " << a << " joint " << i;
+    const double w = std::acos(std::clamp(c / 2.0, -1.0, 1.0));
+    EXPECT_GE(w, std::numbers::pi / N - 1e-6) << "controller " << a;
+    if (std::sin(w) < 0.2) continue;  // near lambda = 2 the amplitude is ill-conditioned
+    const double quadrature = (u(a, 1) - u(a, 0) * std::cos(w)) / std::sin(w);
+    const double A = std::hypot(u(a, 0), quadrature);
+    EXPECT_GT(A, 0.0) << "controller " << a;
+    EXPECT_LE(A, 1.0 + 1e-9) << "controller " << a;
+    EXPECT_LE(u.row(a).cwiseAbs().maxCoeff(), A + 1e-9) << "controller " << a;
+    ++amplitudes_checked;
+  }
+  EXPECT_GT(amplitudes_checked, 200);
+}
+
+TEST(Serpent, SeedDeterminesEveryLibrary) {
+  for (SerpentLibrary lib : kAllLibraries) {
+    const Eigen::MatrixXd a = library_controllers(lib, 6, 40, 42), b = library_controllers(lib, 6, 40, 42),
+                          c = library_controllers(lib, 6, 40, 43);
+    EXPECT_EQ(a, b) << to_string(lib);
+    EXPECT_NE(a, c) << to_string(lib);
+    if (lib != SerpentLibrary::random) EXPECT_NE(a, library_controllers(SerpentLibrary::random, 6, 40, 42));
+  }
+}
+
+TEST(Serpent, LibraryKeyReachesTheProblem) {
+  const auto& d = find_system("serpent");
+  SystemCache cache;
+  const SystemBuild b = d.build(SystemKeys(d, {{"links", std::int64_t{4}}, {"library", std::string("sparse")}}), cache);
+  const LearningProblem p = b.make_problem(3);
+  for (int a = 0; a < p.controllers.size(); ++a) EXPECT_EQ(nonzeros(p.controllers.inputs, a), 1);
+  EXPECT_NE(b.summary.find("library=sparse"), std::string::npos) << b.summary;
+  const SystemBuild r = d.build(SystemKeys(d, {{"links", std::int64_t{4}}}), cache);
+  EXPECT_EQ(r.make_problem(3).controllers.inputs, library_controllers(SerpentLibrary::random, 4, 84, 3));
 }
 
 // A batch of 5-link learners builds (validate_problem, E(beta) per lane) and its flow runs.

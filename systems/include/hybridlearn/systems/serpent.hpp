@@ -1,8 +1,8 @@
 #pragma once
 // The N-link swimming serpent as set up in Section IV-C of the paper: x_I = theta in [-pi, pi]^N,
 // x_E = (x, y, xdot, ydot), u = theta_dot, reward rate R = xdot; 2N axis-aligned boundaries (a
-// "hyper rectangular prism"), k >= 2N random constant controllers with both signs present in
-// every component. Kinematics, state layout and the drag readings: kernels/serpent.hpp.
+// "hyper rectangular prism"), k >= 2N constant controllers from one of four libraries (the paper's
+// random one by default), with an inward controller at every face. Kinematics, state layout and the drag readings: kernels/serpent.hpp.
 #include <cstdint>
 #include <memory>
 #include <string_view>
@@ -12,6 +12,7 @@
 #include "hybridlearn/core/hybrid_system.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
+#include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 
 namespace hybridlearn {
@@ -38,16 +39,32 @@ class SerpentSystem final : public HybridSystem {
 kernels::SerpentDrag parse_serpent_drag(std::string_view name);
 std::string_view to_string(kernels::SerpentDrag drag);
 
+// Libraries of primitive controllers u in [-1, 1]^N (docs/systems.md, "Controller libraries"):
+// random = the paper's (components uniform), pairs = two joints moved together, wave = a travelling
+// body wave A sin(2 pi i / lambda + phi), sparse = one joint at a time.
+enum class SerpentLibrary { random, pairs, wave, sparse };
+
+// "random", "pairs", "wave", "sparse"; ValidationError("--library", ...) otherwise.
+SerpentLibrary parse_serpent_library(std::string_view name);
+std::string_view to_string(SerpentLibrary library);
+
+// k controllers of N components (rows), drawn from `rng` in the order docs/systems.md gives.
+// Controllers 2j and 2j+1 have component j > 0 and < 0 (inward at faces -e_j and +e_j), so
+// k >= 2N; pairs needs N >= 2. Throws ValidationError("controllers" / "library") otherwise.
+Eigen::MatrixXd draw_serpent_controllers(SerpentLibrary library, int links, int k, Rng& rng);
+
 struct SerpentSetup {
   int links = 15;                     // N; must match the system's
   int controllers = 315;              // k; must be >= 2 N (each joint needs a + and a - controller)
+  SerpentLibrary library = SerpentLibrary::random;
   double offset_min_fraction = 0.05;  // boundaries stay at least this fraction of pi from the centre, in (0, 1]
   bool random_offsets = true;         // initial offsets uniform in (0, pi), raised to the minimum; false: at +-pi
   Eigen::VectorXd length, mass, drag_coeff;  // per link (l_i > 0, m_i > 0, c_i >= 0); empty = all 1
 };
 
-// Draws one learner's problem from `seed` (RngStream::instance): first the k x N controller
-// components, uniform in [-1, 1], then (when random_offsets) the 2N offsets. Boundaries are
+// Draws one learner's problem from `seed` (RngStream::instance): first the k controllers
+// (draw_serpent_controllers; random: k x N components uniform in [-1, 1]), then (when
+// random_offsets) the 2N offsets. Boundaries are
 // BoundarySet::axis_aligned(-pi, pi, offset_min_fraction): rows 2j = +e_j, 2j+1 = -e_j, centre 0,
 // offsets in [fraction pi, pi]. Controllers 2j and 2j+1 have component j forced positive and
 // negative, so every boundary has a valid controller (condition (3)); the initial state is all
