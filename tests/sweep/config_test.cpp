@@ -145,6 +145,8 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"serpent negative mass", "[system]\nname = \"serpent\"\nlinks = 3\nmass = -1.0\n", "system.mass"},
         BadConfig{"serpent unknown drag", "[system]\nname = \"serpent\"\nlinks = 3\ndrag = \"wet\"\n",
                   "bad.toml:4: system.drag: unknown value 'wet' (expected componentwise, isotropic, prose, literal)"},
+        BadConfig{"serpent unknown library", "[system]\nname = \"serpent\"\nlinks = 3\nlibrary = \"foo\"\n",
+                  "bad.toml:4: system.library: unknown value 'foo' (expected random, pairs, wave, sparse)"},
         BadConfig{"analytic on serpent", "[system]\nname = \"serpent\"\nlinks = 3\n[integrator]\nname = \"analytic\"\n",
                   "bad.toml:5: integrator.name: the analytic integrator needs a closed-form flow; system 'serpent' has none"},
         BadConfig{"unknown integrator", B + "[integrator]\nname = \"euler\"\n", "bad.toml:9: integrator.name: unknown value 'euler' (expected analytic, dopri, cvode)"},
