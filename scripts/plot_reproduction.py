@@ -278,11 +278,18 @@ def fig5(d, figdir, tables, window=2000):
         if conv:
             a.axvline(int(r0["periodic_iterations"]), color="green", lw=1.2,
                       label=f"limit cycle at {r0['periodic_iterations']}" if a is a2 else None)
+        if r0.get("steady") == "1":
+            a.axvline(int(r0["steady_iterations"]), color="purple", ls="--", lw=1.2,
+                      label=f"steady from {r0['steady_iterations']}" if a is a2 else None)
     h0, l0 = a2.get_legend_handles_labels()
     h1, l1 = a2r.get_legend_handles_labels()
     a2.legend(h0 + h1, l0 + l1, fontsize=7, loc="lower right")
     note = (f"limit cycle after {r0['periodic_iterations']} updates" if conv else
-            f"no limit cycle within {r0['learning_hits']} updates (no line)")
+            f"no limit cycle within {r0['learning_hits']} updates")
+    note += (f", steady from {r0['steady_iterations']} (dashed)" if r0.get("steady") == "1" else ", not steady")
+    mode = r0.get("learner.mode", "")
+    if mode:
+        note = f"mode {mode}: " + note
     a1.set_title(f"15-link serpent, k = 315, 30 boundaries, seed {r0['seed']}: {note}", fontsize=9)
     fig.tight_layout()
     fig.savefig(os.path.join(figdir, "fig5.png"), dpi=DPI)

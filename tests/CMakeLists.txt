@@ -10,6 +10,7 @@ add_executable(hybridlearn_tests
   core/schema_test.cpp
   core/simd_target_test.cpp
   core/steady_test.cpp
+  core/policy_search_test.cpp
   systems/registry_test.cpp
   systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp

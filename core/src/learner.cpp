@@ -254,7 +254,8 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   } else {
     d.sigma2 = b.value_variance(lane, s);
   }
-  const bool exploit = !learning || d.sigma2 < P.sigma_th2;
+  const bool exploit = !learning || d.sigma2 < P.sigma_th2 ||
+                       (P.max_state_explorations > 0 && b.state_explores[b.at(s, lane)] >= P.max_state_explorations);
   const std::uint64_t* allowed = allowed_bits_.data();
   if (exploit) {
     d.explore = false;
@@ -285,6 +286,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   const double draw = rng_uniform(r);
   for (int w = 0; w < 4; ++w) b.rng[b.at(w, lane)] = r.s[w];
   d.explore = true;
+  ++b.state_explores[b.at(s, lane)];
   d.xi = last;
   if (!(total > 0.0)) {  // every candidate has converged exactly: uniform
     const int target = std::min(count - 1, static_cast<int>(draw * count));

@@ -11,7 +11,7 @@
 namespace hybridlearn {
 
 const std::vector<std::string>& learner_modes() {
-  static const std::vector<std::string> modes = {"value", "literal", "oriented", "adaptive"};
+  static const std::vector<std::string> modes = {"value", "literal", "oriented", "adaptive", "steady"};
   return modes;
 }
 
@@ -31,9 +31,19 @@ LearnerParams apply_mode(LearnerParams p, std::string_view mode) {
     // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner. An explicit
     // sigma_th2 is applied after the mode (resolve_learner_params), so it still wins.
     p.sigma_th2 = 0.05 * 0.05;
+  } else if (mode == "steady") {
+    // value, made to stop exploring on systems with hundreds of controllers and noisy segment
+    // rewards (the serpent; docs/algorithm.md, "Mode steady"): Q averages its targets, a pair
+    // counts as tried after 2 updates, and a state explores at most 300 times.
+    p.exploration = ExplorationRule::value;
+    p.step = BoundaryStep::local;
+    p.alpha_decay = 0.3;
+    p.sigma_n2 = 2;
+    p.sigma_th2 = 0.1 * 0.1;
+    p.max_state_explorations = 300;
   } else {
     throw ValidationError("mode", "unknown mode '" + std::string(mode) +
-                                      "' (expected value, literal, oriented or adaptive)");
+                                      "' (expected value, literal, oriented, adaptive or steady)");
   }
   return p;
 }
@@ -123,7 +133,7 @@ KeySpec flag(const char* name, const char* def, const char* doc) { return spec(n
 std::vector<LearnerKey> make_learner_keys() {
   using P = LearnerParams;
   LearnerKey mode{choice("mode", learner_modes(), "value",
-                         "bundle of readings: value, literal; beyond the paper oriented, adaptive (docs/algorithm.md)"),
+                         "bundle of readings: value, literal; beyond the paper oriented, adaptive, steady (docs/algorithm.md)"),
                   nullptr, nullptr};
   mode.spec.type = KeyType::choice;
   return {
@@ -137,6 +147,8 @@ std::vector<LearnerKey> make_learner_keys() {
       real_key<&P::alpha>(spec("alpha", 0, 1, true, false, "0.75", "learning rate alpha of (10)")),
       real_key<&P::alpha_decay>(spec("alpha_decay", 0, kInf, false, false, "0",
                                      "pair visits tau: the n-th update uses alpha / (1 + n / tau); 0: constant alpha")),
+      integer_key<&P::max_state_explorations>(spec("max_state_explorations", 0, kInf, false, false, "0",
+                                                   "a boundary state that explored this often exploits from then on; 0: no limit")),
       real_key<&P::gamma>(spec("gamma", 0, 1, false, true, "0.25", "discount gamma of (10)")),
       real_key<&P::c>(spec("c", 0, kInf, false, false, "0.1 (scooter: 10)", "boundary step size c")),
       real_key<&P::delta_p>(spec("delta_p", 0, kInf, true, false, "0.02", "boundary probe size, the magnitude of dp")),

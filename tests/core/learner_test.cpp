@@ -370,3 +370,36 @@ TEST(Learner, CyclePeriodFindsTheSmallestRepeatingPeriod) {
 }
 
 }  // namespace hybridlearn
+
+namespace hybridlearn {
+namespace {
+// max_state_explorations: a state explores at most that often, then only exploits; 0 is the
+// paper's rule (here: far more explorations than the cap allows).
+TEST(Learner, MaxStateExplorationsCapsEachStatesExplorations) {
+  for (long cap : {0L, 3L}) {
+    LearnerParams p;
+    p.max_hits = 3000;
+    p.post_convergence_hits = 0;
+    p.max_state_explorations = cap;
+    LearnerBatch b = testing::brockett_batch(4, 8, 64, p);
+    AnalyticIntegrator integ;
+    train(b, integ);
+    for (int l = 0; l < b.lanes(); ++l) {
+      long total = 0;
+      for (int s = 0; s < b.shape().states(); ++s) {
+        const long e = b.state_explores[b.at(s, l)];
+        if (cap > 0) EXPECT_LE(e, cap) << "lane " << l << " state " << s;
+        total += e;
+      }
+      // Every exploration is counted at its state (the last learning decision too, which the
+      // evaluation replaces: at most one more than the hits that followed an exploration).
+      const long followed = b.results[static_cast<std::size_t>(l)].explore_hits;
+      EXPECT_GE(total, followed) << "lane " << l;
+      EXPECT_LE(total, followed + 1) << "lane " << l;
+      if (cap > 0) EXPECT_LE(b.results[static_cast<std::size_t>(l)].explore_hits, cap * b.shape().states());
+      else EXPECT_GT(b.results[static_cast<std::size_t>(l)].explore_hits, 3 * b.shape().states());
+    }
+  }
+}
+}  // namespace
+}  // namespace hybridlearn

@@ -128,7 +128,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"window too small", B + "sigma_n2 = 1\n", "learner.sigma_n2"},
         BadConfig{"eval_hits zero", B + "eval_hits = 0\n", "learner.eval_hits: must be >= 1"},
         BadConfig{"max_hits huge", B + "converge_window = 99999999999\n", "learner.converge_window: must be >= 2, got 99999999999"},
-        BadConfig{"unknown mode", B + "mode = \"greedy\"\n", "bad.toml:8: learner.mode: unknown value 'greedy' (expected value, literal, oriented, adaptive)"},
+        BadConfig{"unknown mode", B + "mode = \"greedy\"\n", "bad.toml:8: learner.mode: unknown value 'greedy' (expected value, literal, oriented, adaptive, steady)"},
         BadConfig{"unknown exploration", B + "exploration = \"x\"\n", "learner.exploration: unknown value 'x' (expected value, per-pair)"},
         BadConfig{"unknown reward", B + "reward = \"x\"\n", "learner.reward: unknown value 'x' (expected mean, integral, excess)"},
         BadConfig{"missing system", "trials = 1\n", "bad.toml: system.name: missing"},

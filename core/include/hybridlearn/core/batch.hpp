@@ -124,6 +124,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(q_count, std::int32_t, s.pairs(), 0, state, "((eta+1)*k) updates of each pair")                          \
   X(v_hist, double, s.states() * s.window, 0.0, state, "((eta+1)*window) ring of recent V(s)")              \
   X(v_count, std::int32_t, s.states(), 0, state, "(eta+1) updates of V(s)")                                  \
+  X(state_explores, std::int64_t, s.states(), 0, state, "(eta+1) explorations chosen at s (max_state_explorations)") \
   X(beta, std::int32_t, 1, 0, state, "(1) 0 = none yet, else boundary index + 1")                            \
   X(xi, std::int32_t, 1, 0, state, "(1) current controller (0-based)")                                       \
   X(rng, std::uint64_t, 4, 0, state, "(4) xoshiro256** state")                                               \

@@ -44,6 +44,10 @@ struct LearnerParams {
   // Q(s, a) settles to an average of its noisy targets and V(s)'s variance shrinks (the serpent's
   // reward depends on the joints and velocity the boundary was hit with). 0: constant alpha.
   double alpha_decay = 0.0;
+  // Beyond the paper: a boundary state that has explored this many times exploits from then on
+  // (0: no limit). With hundreds of controllers, a state the gait visits rarely keeps untried
+  // pairs (sigma_inf^2) for a long time and explores at every visit; the limit ends that.
+  long max_state_explorations = 0;
   double gamma = 0.25;            // discount of (10)
   double c = 0.1;                 // boundary step size
   double delta_p = 0.02;          // boundary probe size |dp| (the paper leaves it open)
