@@ -123,7 +123,8 @@ hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlpl
   sweep/src/config.cpp
   sweep/src/point.cpp
   sweep/src/results.cpp
-  sweep/src/runner.cpp)
+  sweep/src/runner.cpp
+  sweep/src/snapshots.cpp)
 hybridlearn_layer(robot robot PUBLIC hybridlearn_systems SOURCES
   robot/src/emulator.cpp
   robot/src/protocol.cpp

@@ -19,6 +19,8 @@ namespace {
 
 std::atomic<bool> g_stop{false};
 
+// SIGTERM (Slurm's preemption) and SIGINT: no new batches, and the running ones write a snapshot
+// at their next standstill and stop (docs/reliability.md), so --resume continues them mid-run.
 extern "C" void on_signal(int sig) {
   g_stop.store(true);
   // A second Ctrl-C kills at once (the default action).
@@ -102,6 +104,9 @@ void add_sweep_options(CLI::App& sub, SweepCliOptions& o) {
   sub.add_flag("--resume", o.resume, "Continue the sweep in OUT: skip the learners already in its results.csv");
   sub.add_flag("--quiet", o.quiet, "No progress output");
   sub.add_option("--flush-interval", o.flush_interval, "Seconds between rewrites of results.csv")->capture_default_str();
+  sub.add_option("--checkpoint-interval", o.checkpoint_interval,
+                 "Seconds between in-flight snapshots of running batches (default: output.checkpoint_interval, 60; "
+                 "0: only on SIGTERM/SIGINT)");
 }
 
 void add_merge_options(CLI::App& sub, MergeCliOptions& o) {
@@ -115,8 +120,12 @@ int run_sweep_command(const SweepCliOptions& o) {
   if (o.batch < 0) throw ValidationError("--batch", "must be >= 0");
   if (!(o.flush_interval >= 0) || !std::isfinite(o.flush_interval))
     throw ValidationError("--flush-interval", "must be finite and >= 0");
+  if (o.checkpoint_interval && !(*o.checkpoint_interval >= 0 && std::isfinite(*o.checkpoint_interval)))
+    throw ValidationError("--checkpoint-interval", "must be finite and >= 0");
   const SweepConfig config = parse_sweep_config(o.config);
   SweepOptions so;
+  if (o.checkpoint_interval) so.checkpoint_interval_s = *o.checkpoint_interval;
+  so.snapshot_now = &g_stop;
   so.out_dir = o.out;
   so.threads = o.threads;
   so.batch = o.batch;
@@ -128,6 +137,8 @@ int run_sweep_command(const SweepCliOptions& o) {
   so.progress = [&progress](const SweepProgress& p) { progress(p); };
   std::signal(SIGINT, on_signal);
   std::signal(SIGTERM, on_signal);
+  // A file-size limit (ulimit -f) must be a write error naming the file (EFBIG), not a kill.
+  std::signal(SIGXFSZ, SIG_IGN);
 
   if (mpi_world_size() > 1) return run_sweep_mpi(config, so, shard_of(o));
   so.shard = shard_of(o);
@@ -137,9 +148,13 @@ int run_sweep_command(const SweepCliOptions& o) {
                "%.1f s; results in %s/results.csv\n",
                config.name.empty() ? o.config.c_str() : config.name.c_str(), s.total, s.resumed, s.ran, s.converged,
                s.failed, s.updates, s.wall_s, s.dir.c_str());
+  if (s.snapshots > 0)
+    std::fprintf(stdout, "hybridlearn sweep: %ld in-flight snapshots written (the last %zu bytes)\n", s.snapshots,
+                 s.snapshot_bytes);
   if (s.cancelled) {
-    std::fprintf(stderr, "hybridlearn sweep: interrupted; %d of %d learners are in %s/results.csv; run again with "
-                         "--resume to finish\n", s.resumed + s.ran, s.total, s.dir.c_str());
+    std::fprintf(stderr, "hybridlearn sweep: interrupted; %d of %d learners are in %s/results.csv and the running "
+                         "batches in %s/snapshots; run again with --resume to finish\n", s.resumed + s.ran, s.total,
+                 s.dir.c_str(), s.dir.c_str());
     return 130;
   }
   if (s.failed)

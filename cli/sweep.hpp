@@ -1,6 +1,7 @@
 #pragma once
 // `hybridlearn sweep CONFIG.toml [--out DIR] [--shard I/N] [--threads T] [--resume]` and
 // `hybridlearn merge DIR... [--out DIR]` (docs/sweeps.md, docs/cluster.md).
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@ struct SweepCliOptions {
   bool resume = false;
   bool quiet = false;
   double flush_interval = 1.0;
+  std::optional<double> checkpoint_interval;  // unset: the config's output.checkpoint_interval
   std::string command_line;
 };
 struct MergeCliOptions {

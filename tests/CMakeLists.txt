@@ -19,6 +19,7 @@ add_executable(hybridlearn_tests
   integrators/dopri_test.cpp
   integrators/simulator_test.cpp
   integrators/checkpoint_test.cpp
+  integrators/snapshot_test.cpp
   core/trainer_test.cpp
   systems/serpent_test.cpp
   core/tuning_test.cpp
@@ -94,6 +95,14 @@ add_test(NAME sweep.determinism_serpent COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}
 add_test(NAME sweep.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill_resume.sh ${HL}
          ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_kill)
 set_tests_properties(sweep.kill_resume PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
+add_test(NAME sweep.snapshot_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot_kill.sh ${HL}
+         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot.toml ${CMAKE_CURRENT_BINARY_DIR}/snapshot_kill)
+set_tests_properties(sweep.snapshot_kill PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
+foreach(t storage_faults snapshot_refusals snapshot_soak)
+  add_test(NAME sweep.${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/${t}.sh ${HL}
+           ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot.toml ${CMAKE_CURRENT_BINARY_DIR}/${t})
+  set_tests_properties(sweep.${t} PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
+endforeach()
 if(HYBRIDLEARN_MPI)
   add_test(NAME sweep.mpi_two_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_sweep.sh ${HL}
            ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)

@@ -327,6 +327,9 @@ void Learner::start(LearnerBatch& b) {
 }
 
 void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
+  if (control_ && !pausing_)
+    pausing_ = (control_->now && control_->now->load(std::memory_order_relaxed)) ||
+               (control_->interval_s > 0.0 && std::chrono::steady_clock::now() >= next_save_);
   const BatchShape& sh = b.shape();
   const int no = sh.n_ode(), m = sh.n_input, np = sh.n_params;
   const int nh = static_cast<int>(lanes.size());
@@ -431,19 +434,42 @@ void Learner::process(LearnerBatch& b, int lane, const double* rate, std::size_t
     case LanePhase::tuning: tuning_phase_hit(b, h); break;
     default: learning_hit(b, h, rate, rs);
   }
-  pause_at_checkpoint(b, lane);
+  pause_at_hit(b, lane);
 }
 
-// A learning or tuning hit that is a checkpoint (LearnerParams::checkpoint_hits) leaves the lane
-// waiting, its next segment chosen, until train() has evaluated a copy of it. The hit that ends
-// learning is no checkpoint: the final evaluation measures that policy.
-void Learner::pause_at_checkpoint(LearnerBatch& b, int lane) {
+Learner::Learner(TraceSink* trace, const TrainControl* control)
+    : trace_(trace), control_(control) {
+  if (control_) saved();
+}
+
+void Learner::saved() {
+  pausing_ = false;
+  if (control_ && control_->interval_s > 0.0)
+    next_save_ = std::chrono::steady_clock::now() +
+                 std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(control_->interval_s));
+}
+
+namespace {
+void pause_lane(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  if (b.phase[L] == LanePhase::paused || !b.active(lane)) return;
+  b.resume_phase[L] = b.phase[L];
+  b.phase[L] = LanePhase::paused;
+}
+}  // namespace
+
+// After a hit: a checkpoint (LearnerParams::checkpoint_hits) leaves the lane waiting, its next
+// segment chosen, until train() has evaluated a copy of it (the hit that ends learning is none:
+// the final evaluation measures that policy); a due snapshot pauses every lane at its next hit.
+void Learner::pause_at_hit(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
   const long every = b.params(lane).checkpoint_hits;
   const LanePhase ph = b.phase[L];
-  if (every <= 0 || b.hits[L] % every != 0 || (ph != LanePhase::learning && ph != LanePhase::tuning)) return;
-  b.resume_phase[L] = ph;
-  b.phase[L] = LanePhase::paused;
+  if (every > 0 && b.hits[L] % every == 0 && (ph == LanePhase::learning || ph == LanePhase::tuning) && !b.checkpoint_due[L]) {
+    b.checkpoint_due[L] = 1;
+    pause_lane(b, lane);
+  }
+  if (pausing_) pause_lane(b, lane);
 }
 
 // On a copy of a paused lane: the frozen greedy evaluation from where the lane stands.
@@ -666,17 +692,36 @@ void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIn
 }
 }  // namespace
 
-void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace) {
-  Learner learner(trace);
-  learner.start(batch);
-  integrator.run(batch, learner);
-  std::vector<int> paused;
-  while (true) {  // until no lane waits at a checkpoint
-    paused.clear();
-    for (int l = 0; l < batch.lanes(); ++l)
-      if (batch.phase[static_cast<std::size_t>(l)] == LanePhase::paused) paused.push_back(l);
+namespace {
+std::vector<int> lanes_where(const LearnerBatch& b, bool (*pred)(const LearnerBatch&, std::size_t)) {
+  std::vector<int> out;
+  for (int l = 0; l < b.lanes(); ++l)
+    if (pred(b, static_cast<std::size_t>(l))) out.push_back(l);
+  return out;
+}
+}  // namespace
+
+void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace, TrainControl* control) {
+  Learner learner(trace, control);
+  if (!control || !control->resumed) {
+    learner.start(batch);
+    integrator.run(batch, learner);
+  }
+  while (true) {  // the batch stands still: every lane paused or done
+    const std::vector<int> paused = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.phase[l] == LanePhase::paused; });
     if (paused.empty()) return;
-    evaluate_checkpoints(batch, paused, integrator);
+    const std::vector<int> due = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.checkpoint_due[l] != 0; });
+    if (!due.empty()) evaluate_checkpoints(batch, due, integrator);
+    for (int l : due) batch.checkpoint_due[static_cast<std::size_t>(l)] = 0;
+    if (control && learner.pausing()) {
+      control->save(batch);
+      ++control->saves;
+      learner.saved();
+      if (control->now && control->now->load()) {
+        control->stopped = true;
+        return;
+      }
+    }
     for (int l : paused) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
     integrator.run(batch, learner);
   }

@@ -105,10 +105,21 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
       for (int i = lo; i < hi; ++i) chunk_trace.sinks.push_back(opt.trace_for(i));
       sink = &chunk_trace;
     }
+    TrainControl control;
+    long restored_hits = 0;  // hits learned before the snapshot this chunk resumed from
+    if (opt.save) {
+      control.save = [&](const LearnerBatch& b) { opt.save(lo, hi, b); };
+      control.interval_s = opt.snapshot_interval_s;
+      control.now = opt.snapshot_now;
+      control.resumed = opt.restore && opt.restore(lo, hi, batch);
+      if (control.resumed)
+        for (int l = 0; l < batch.lanes(); ++l) restored_hits += batch.hits[static_cast<std::size_t>(l)];
+    }
     const auto t0 = std::chrono::steady_clock::now();
-    train(batch, *integ, sink);
+    train(batch, *integ, sink, opt.save ? &control : nullptr);
+    if (control.stopped) return;  // saved mid-run: its learners resume from the snapshot
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    long h = 0;
+    long h = -restored_hits;
     for (int i = lo; i < hi; ++i) {
       LaneResult& r = results[static_cast<std::size_t>(i)];
       r = std::move(batch.results[static_cast<std::size_t>(i - lo)]);

@@ -148,6 +148,14 @@ class Parser {
       const std::string okey(ok.str());
       if (okey == "wall_time") {
         c.wall_time = std::get<bool>(scalar(ov, KeyType::boolean, "output.wall_time"));
+      } else if (okey == "checkpoint_interval") {
+        const ConfigValue v = scalar(ov, KeyType::real, "output.checkpoint_interval");
+        try {
+          check_value(*find_key(sweep_output_keys(), "checkpoint_interval"), v);
+        } catch (const ValidationError& e) {
+          fail(line_of(ov), "output.checkpoint_interval", e.reason());
+        }
+        c.checkpoint_interval_s = as_real(v);
       } else if (okey == "traces") {
         const toml::array* a = ov.as_array();
         if (!a) fail(line_of(ov), "output.traces", "expected an array of learner indices, got " + type_name(ov));

@@ -174,8 +174,13 @@ const std::vector<KeySpec>& sweep_output_keys() {
     KeySpec traces{"traces", KeyType::integer, 0, 2147483647.0};
     traces.default_text = "[]";
     traces.doc = "an array of learner indices whose per-hit trace is written (traces/learner-<i>.csv)";
-    return std::vector<KeySpec>{traces, key_bool("wall_time", true, "write the wall_s column (false: results.csv is "
-                                                                     "bit-identical run to run)")};
+    return std::vector<KeySpec>{traces,
+                                key_bool("wall_time", true, "write the wall_s column (false: results.csv is "
+                                                            "bit-identical run to run)"),
+                                key_real("checkpoint_interval", 60.0,
+                                         "seconds between in-flight snapshots of running batches (0: only on SIGTERM/SIGINT); "
+                                         "--checkpoint-interval overrides it",
+                                         0, std::numeric_limits<double>::infinity(), false, true)};
   }();
   return keys;
 }

@@ -161,6 +161,13 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
     po.threads = o.threads;
     po.chunk_lanes = o.batch > 0 ? o.batch : c.batch;
     po.cancel = o.cancel;
+    if (o.snapshots) {
+      auto learners_of = [&idx](int lo, int hi) { return std::vector<int>(idx.begin() + lo, idx.begin() + hi); };
+      po.save = [&o, learners_of](int lo, int hi, const LearnerBatch& b) { o.snapshots->save(learners_of(lo, hi), b); };
+      po.restore = [&o, learners_of](int lo, int hi, LearnerBatch& b) { return o.snapshots->restore(learners_of(lo, hi), b); };
+      po.snapshot_interval_s = o.snapshot_interval_s;
+      po.snapshot_now = o.snapshot_now;
+    }
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
     for (std::size_t j = 0; j < idx.size(); ++j)
       if (const std::string path = trace_path_of(c, o, idx[j]); !path.empty())
@@ -244,8 +251,10 @@ SweepProgress SweepWriter::progress(double elapsed_s) const {
   return p;
 }
 
-void SweepWriter::flush_if_due() {
-  if (now_s() - last_flush_ >= options_.flush_interval_s) flush("running");
+bool SweepWriter::flush_if_due() {
+  if (now_s() - last_flush_ < options_.flush_interval_s) return false;
+  flush("running");
+  return true;
 }
 
 void SweepWriter::flush(const char* status) {
@@ -298,21 +307,32 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     if (o.progress) o.progress(w.progress(now_s() - t0));
   };
   report();
+  // Snapshots of batches whose learners results.csv already holds are stale (a kill came between
+  // the two writes): deleted first. A snapshot is deleted only after the rows it covers are on disk.
+  SnapshotStore snapshots(dir + "/snapshots", c.config_hash);
+  const auto in_results = [&w](int i) { return w.has(i); };
+  snapshots.prune(in_results);
   if (!todo.empty()) {
     RunOptions ro;
     ro.threads = o.threads;
     ro.batch = o.batch;
     ro.trace_dir = dir + "/traces";
     ro.cancel = o.cancel;
+    ro.snapshots = &snapshots;
+    ro.snapshot_interval_s = o.checkpoint_interval_s >= 0.0 ? o.checkpoint_interval_s : c.checkpoint_interval_s;
+    ro.snapshot_now = o.snapshot_now;
     run_learners(c, todo, ro, [&](int i, const std::string& row, const LaneResult& r) {
                    w.add(i, row, r);
                    ++s.ran;
-                   w.flush_if_due();
+                   if (w.flush_if_due()) snapshots.prune(in_results);
                    report();
                  });
   }
   s.cancelled = o.cancel && o.cancel->load() && w.rows() < s.total;
   w.flush(s.cancelled ? "interrupted" : "complete");
+  snapshots.prune(in_results);
+  s.snapshots = snapshots.saves();
+  s.snapshot_bytes = snapshots.bytes_last();
   s.failed = w.failed();
   s.converged = w.converged();
   s.updates = w.updates;

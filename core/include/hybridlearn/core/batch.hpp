@@ -22,8 +22,9 @@
 namespace hybridlearn {
 
 // tuning: converged, Q frozen, the cycle's parameters tuned (LearnerParams::tune_*), then evaluating.
-// paused: waiting at a checkpoint (LearnerParams::checkpoint_hits) while a copy of the lane
-// evaluates its greedy policy; train() then returns it to resume_phase. Not active.
+// paused: waiting at a hit, for a checkpoint (LearnerParams::checkpoint_hits: a copy of the lane
+// evaluates its greedy policy) or a snapshot (TrainControl); train() then returns it to
+// resume_phase. Not active.
 enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed, paused };
 
 // What a lane reports when it is finished. Written into a preallocated slot per lane.
@@ -137,7 +138,8 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(win_explore0, std::int64_t, 1, 0, state, "(1) steady check: explore_hits there")                         \
   X(win_prev_rate, double, 1, 0.0, state, "(1) steady check: the last window's reward rate (0: none, or it explored)") \
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
-  X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a lane paused at a checkpoint returns to") \
+  X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a paused lane returns to")            \
+  X(checkpoint_due, std::uint8_t, 1, 0, state, "(1) the lane paused at a checkpoint that is not yet evaluated") \
   /* ---- statistics / convergence ---- */                                                                   \
   X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
   X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \

@@ -3,7 +3,10 @@
 // (update (10)), directed exploration from the variance of recent updates, finite-difference
 // boundary ascent, limit-cycle detection, then a greedy evaluation with everything frozen.
 // See docs/algorithm.md for each equation's place here and for the readings chosen.
+#include <atomic>
+#include <chrono>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -34,9 +37,22 @@ class TraceSink {
   virtual void row(const TraceRow& r) = 0;
 };
 
+// Snapshots of a running batch (docs/reliability.md, "In-flight snapshots"). When one is due,
+// every lane pauses at its next hit; once the whole batch stands still, `save` sees it. A batch
+// loaded from what it wrote continues exactly where this one did (train with resumed = true),
+// because pausing is invisible to the learners (as at a checkpoint).
+struct TrainControl {
+  std::function<void(const LearnerBatch&)> save;
+  double interval_s = 0.0;                 // save every this many seconds of wall time (0: only on `now`)
+  const std::atomic<bool>* now = nullptr;  // once set: save at the next standstill, then stop
+  bool resumed = false;                    // the batch was loaded from a snapshot: do not start it again
+  bool stopped = false;                    // out: stopped after a `now` save (its results are incomplete)
+  long saves = 0;                          // out: snapshots written
+};
+
 class Learner final : public HitHandler {
  public:
-  explicit Learner(TraceSink* trace = nullptr) : trace_(trace) {}
+  explicit Learner(TraceSink* trace = nullptr, const TrainControl* control = nullptr);
   // Chooses every lane's first controller (beta = 0: every controller valid, all unexplored).
   void start(LearnerBatch& b);
   void on_hits(LearnerBatch& b, std::span<const int> lanes) override;
@@ -49,6 +65,9 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
+  // A snapshot is due: lanes pause at their next hit until train() has saved the batch.
+  bool pausing() const noexcept { return pausing_; }
+  void saved();  // the snapshot is written: the next one is due interval_s from now
   // Starts the frozen greedy evaluation from where the lane stands (a copy of a lane paused at a
   // checkpoint, or a policy search's candidate at its initial state); its result's greedy_rate
   // is the rate measured.
@@ -63,7 +82,7 @@ class Learner final : public HitHandler {
   };
   // One hit of one lane, by phase (learning, tuning, evaluating).
   void process(LearnerBatch& b, int lane, const double* rate, std::size_t rate_stride);
-  static void pause_at_checkpoint(LearnerBatch& b, int lane);
+  void pause_at_hit(LearnerBatch& b, int lane);
   bool segment_ok(LearnerBatch& b, int lane);
   static Hit read_hit(const LearnerBatch& b, int lane);
   void learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rate_stride);
@@ -85,6 +104,9 @@ class Learner final : public HitHandler {
   void corner_by_rates(LearnerBatch& b, int lane, int s);
   void candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand);
   TraceSink* trace_;
+  const TrainControl* control_;
+  std::chrono::steady_clock::time_point next_save_;
+  bool pausing_ = false;
   // scratch, reused across calls
   std::vector<int> near_faces_;
   std::vector<std::uint64_t> allowed_bits_;
@@ -117,7 +139,9 @@ bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p
 int cycle_period(const LearnerBatch& b, int lane, long last, int window);
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results; lanes
-// with checkpoints pause at each one while train() evaluates copies of them.
-void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr);
+// with checkpoints pause at each one while train() evaluates copies of them. With a control, it
+// also saves snapshots, and may stop early (control->stopped).
+void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr,
+           TrainControl* control = nullptr);
 
 }  // namespace hybridlearn

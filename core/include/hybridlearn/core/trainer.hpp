@@ -42,6 +42,14 @@ struct ParallelOptions {
   // Set (e.g. from a SIGINT handler) to start no further chunks; chunks already running finish
   // and are reported. Learners never started keep a default LaneResult with `finished` false.
   const std::atomic<bool>* cancel = nullptr;
+  // In-flight snapshots (learner.hpp TrainControl), for each chunk of learners [lo, hi): `restore`
+  // may load a saved batch into the freshly built one and return true (it then continues from
+  // there); `save` writes a standing batch, every snapshot_interval_s and once snapshot_now is
+  // set, after which running chunks stop (their learners stay unfinished). Null: no snapshots.
+  std::function<bool(int lo, int hi, LearnerBatch& batch)> restore;
+  std::function<void(int lo, int hi, const LearnerBatch& batch)> save;
+  double snapshot_interval_s = 0.0;
+  const std::atomic<bool>* snapshot_now = nullptr;
 };
 
 // Trains every learner of `source`; result i belongs to learner i. `trace` (optional) sees the

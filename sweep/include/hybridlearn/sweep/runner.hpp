@@ -20,6 +20,7 @@
 #include "hybridlearn/core/trainer.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
+#include "hybridlearn/sweep/snapshots.hpp"
 
 namespace hybridlearn {
 
@@ -47,6 +48,11 @@ struct SweepOptions {
   double flush_interval_s = 1.0;
   const std::atomic<bool>* cancel = nullptr;  // set to stop after the running batches
   std::function<void(const SweepProgress&)> progress;
+  // In-flight snapshots (sweep/snapshots.hpp): every checkpoint_interval_s (< 0: the config's
+  // output.checkpoint_interval; 0: only when snapshot_now is set), and once snapshot_now is set
+  // (SIGTERM, SIGINT), after which running batches stop.
+  double checkpoint_interval_s = -1.0;
+  const std::atomic<bool>* snapshot_now = nullptr;
   std::string command_line;  // recorded in manifest.json
   int mpi_ranks = 0;         // recorded in manifest.json (0: not under MPI)
 };
@@ -57,7 +63,9 @@ struct SweepSummary {
   int resumed = 0;     // rows read back with --resume
   int ran = 0;         // learners run by this call
   int failed = 0, converged = 0;  // over every row in the file
-  long updates = 0;    // learning updates run by this call
+  long updates = 0;    // learning updates run by this call (a resumed batch: those after its snapshot)
+  long snapshots = 0;  // in-flight snapshots written by this call
+  std::size_t snapshot_bytes = 0;  // size of the last one
   double wall_s = 0;
   bool cancelled = false;
 };
@@ -77,6 +85,9 @@ struct RunOptions {
   std::string trace_file;  // ... or, when set, learner 0's trace goes here (train --trace)
   std::string trace_culprit = "output.traces";  // names the trace in an error
   const std::atomic<bool>* cancel = nullptr;    // set to stop after the running batches
+  SnapshotStore* snapshots = nullptr;           // in-flight snapshots of the running batches (null: none)
+  double snapshot_interval_s = 0.0;
+  const std::atomic<bool>* snapshot_now = nullptr;
 };
 
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
@@ -95,7 +106,7 @@ class SweepWriter {
   int rows() const { return static_cast<int>(rows_.size()); }
   void add(int learner, const std::string& row, const LaneResult& r);
   SweepProgress progress(double elapsed_s) const;  // this directory's counts, for a progress callback
-  void flush_if_due();          // writes when flush_interval_s has passed since the last write
+  bool flush_if_due();          // writes when flush_interval_s has passed since the last write
   void flush(const char* status);  // "running", "complete" or "interrupted"
   std::string results_path() const { return dir_ + "/results.csv"; }
   int failed() const { return failed_; }
