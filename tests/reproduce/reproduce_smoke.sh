@@ -10,9 +10,13 @@ for f in "$src"/examples/sweeps/{table1,fig3,fig5,serpent_sweep}.toml; do
   name=$(basename "$f")
   sed -E 's/^trials = [0-9]+/trials = 3/' "$f" > "$work/configs/$name"
   if grep -q '"serpent"' "$f"; then
-    grep -q '^\[learner\]' "$f" && { echo "FAIL: $name has a [learner] section; adapt this test"; exit 1; }
-    printf '\n[learner]\nmax_hits = 300\npost_convergence_hits = 0\neval_burn_in_hits = 10\neval_hits = 50\n' \
-      >> "$work/configs/$name"
+    budget='max_hits = 300\npost_convergence_hits = 0\neval_burn_in_hits = 10\neval_hits = 50'
+    if grep -q '^\[learner\]' "$f"; then  # the budget goes into the config's own [learner] table
+      sed -i "s/^\[learner\]\$/[learner]\n$budget/" "$work/configs/$name"
+    else
+      printf "\n[learner]\n$budget\n" >> "$work/configs/$name"
+    fi
+    grep -q '^max_hits = 300' "$work/configs/$name" || { echo "FAIL: $name: the budget was not set"; exit 1; }
   fi
   grep -q '^trials = 3' "$work/configs/$name" || { echo "FAIL: $name: no 'trials =' line"; exit 1; }
 done
