@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Storage faults mid-sweep (docs/reliability.md): a file-size limit (ulimit -f: writes fail with
 # EFBIG) hit by the first snapshot, and a snapshot directory that stops being writable (replaced
-# by a file, which works as root too: ENOTDIR). Each time the sweep must stop with exit 2 and an
+# by a file, which works as root too: ENOTDIR, or ENOENT for a write already under way). Each time the sweep must stop with exit 2 and an
 # error naming the file and the cause (no signal), leave results.csv and manifest.json intact and
 # parseable, and --resume, once the fault is gone, must finish byte-identical to a clean run.
 # Usage: storage_faults.sh HYBRIDLEARN CONFIG WORKDIR
@@ -39,7 +39,7 @@ pid=$!
 for _ in $(seq 100); do [ -d "$d/snapshots" ] && break; sleep 0.02; done
 mv "$d/snapshots" "$d/snapshots.moved" && echo "not a directory" > "$d/snapshots"
 wait "$pid" || rc=$?
-expect_fault "unwritable snapshot directory" "$d" "Not a directory\|cannot create"
+expect_fault "unwritable snapshot directory" "$d" "Not a directory\|cannot create\|cannot write\|cannot rename\|No such file"
 rm "$d/snapshots" && mv "$d/snapshots.moved" "$d/snapshots"
 "$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null
 cmp "$work/full/results.csv" "$d/results.csv"
