@@ -14,6 +14,8 @@ PACKAGES=(
   libtomlplusplus-dev      # tomlplusplus::tomlplusplus
   nlohmann-json3-dev       # nlohmann_json::nlohmann_json
   python3-matplotlib       # plots (scripts call /usr/bin/python3)
+  pybind11-dev python3-pybind11 python3-numpy   # import hybridlearn (python/module.cpp)
+  python3-pytest python3-pandas                 # its tests (tests/python) and DataFrames
   libopenmpi-dev openmpi-bin   # mpirun -np R hybridlearn sweep (HYBRIDLEARN_MPI; CI runs 2 ranks)
   clang libclang-rt-14-dev     # libFuzzer targets over the config parser and results reader (tests/fuzz)
 )

@@ -162,3 +162,10 @@ cli_fails(controllers_zero "--controllers: must be >= 1, got 0" train --controll
 cli_fails(foreign_system_flag "--links: unknown key for system 'brockett'" train --system brockett --links 5)
 cli_fails(robot_adaptive "--mode: 'adaptive' is not supported by robot \\(supported: value, literal\\)" robot --port /dev/null --mode adaptive)
 cli_test(help_keys "\\| `learner.alpha` \\| real \\| 0.75 \\|" help keys)
+
+# import hybridlearn (python/module.cpp) under Debian's pytest, against the CLI.
+if(HYBRIDLEARN_HAVE_PYTHON)
+  add_test(NAME python.pytest COMMAND ${Python_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/python)
+  set_tests_properties(python.pytest PROPERTIES TIMEOUT 600
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;HL_CLI=$<TARGET_FILE:hybridlearn_cli>")
+endif()

@@ -1,0 +1,105 @@
+"""import hybridlearn against the CLI: the same rows for the same seeds, the schema's errors,
+no leaks. Run by ctest (python.pytest) with PYTHONPATH at the build's python/ and HL_CLI set."""
+import csv
+import gc
+import math
+import os
+import resource
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import hybridlearn as hl
+
+CLI = os.environ.get("HL_CLI", "hybridlearn")
+
+
+def cli_rows(tmp_path, *args):
+    out = tmp_path / "r.csv"
+    subprocess.run([CLI, "train", *args, "--results", str(out)], check=True, stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        return list(csv.DictReader(f))
+
+
+def same_rows(arr, rows):
+    assert len(arr) == len(rows)
+    for a, r in zip(arr, rows):
+        for col, text in r.items():
+            if col == "wall_s":
+                continue
+            v = a[col]
+            if isinstance(v, (float, np.floating)):
+                assert (math.isnan(v) and text == "") or float(text) == v, col
+            elif isinstance(v, (int, np.integer)):
+                assert (v == -1 and text == "") or int(text) == v, col
+            else:
+                assert str(v) == text, col
+
+
+def test_brockett_rows_equal_the_clis(tmp_path):
+    arr = hl.train(trials=4, seed=3)
+    same_rows(arr, cli_rows(tmp_path, "--trials", "4", "--seed", "3"))
+    assert arr.dtype.names[:4] == ("learner", "point", "trial", "seed")
+    assert (arr["periodic"] == 1).all() and (arr["greedy_rate"] > 0.5).all()
+
+
+def test_small_serpent_rows_equal_the_clis(tmp_path):
+    keys = dict(links=3, controllers=12, max_hits=400, eval_hits=100)
+    arr = hl.train("serpent", trials=3, threads=2, **keys)
+    same_rows(arr, cli_rows(tmp_path, "--system", "serpent", "--links", "3", "--controllers", "12",
+                            "--max-hits", "400", "--eval-hits", "100", "--trials", "3"))
+
+
+def test_sweep_from_a_dict_equals_the_toml_file(tmp_path):
+    cfg = {"name": "py", "seed": 2, "trials": 3,
+           "system": {"name": "brockett"},
+           "learner": {"max_hits": 2000},
+           "output": {"wall_time": False},
+           "grid": {"learner.mode": ["value", "oriented"]}}
+    toml = tmp_path / "py.toml"
+    toml.write_text('name = "py"\nseed = 2\ntrials = 3\n[system]\nname = "brockett"\n[learner]\nmax_hits = 2000\n'
+                    '[output]\nwall_time = false\n[grid]\n"learner.mode" = ["value", "oriented"]\n')
+    a = hl.sweep(cfg, out=tmp_path / "a")
+    subprocess.run([CLI, "sweep", str(toml), "--out", str(tmp_path / "b"), "--quiet"], check=True,
+                   stdout=subprocess.DEVNULL)
+    assert (tmp_path / "a" / "results.csv").read_bytes() == (tmp_path / "b" / "results.csv").read_bytes()
+    assert len(a) == 6 and set(a["learner.mode"]) == {"value", "oriented"}
+
+
+def test_bad_key_value_and_type_name_the_key():
+    with pytest.raises(ValueError, match="alpah"):
+        hl.train(alpah=0.5)
+    with pytest.raises(ValueError, match="alpha"):
+        hl.train(alpha=0.0)
+    with pytest.raises(TypeError, match="alpha"):
+        hl.train(alpha="big")
+    with pytest.raises(TypeError, match="controllers"):
+        hl.train(controllers=3.5)
+    with pytest.raises(ValueError, match="system"):
+        hl.train("nosuch")
+
+
+def test_frame_is_a_dataframe_of_the_same_rows():
+    import pandas as pd  # python3-pandas is in scripts/install-deps.sh
+    df = hl.train(trials=2, frame=True)
+    assert isinstance(df, pd.DataFrame) and list(df["seed"]) == list(hl.train(trials=2)["seed"])
+
+
+def test_help_lists_every_key_with_its_default():
+    doc = hl.train.__doc__
+    for key in ("alpha = 0.75", "checkpoint_hits = 0", "links", "boundaries", "rtol"):
+        assert key in doc
+
+
+def test_no_leak_over_1000_calls():
+    arr = hl.train(max_hits=20, eval_hits=10, eval_burn_in_hits=0)
+    assert sys.getrefcount(arr) == 2  # the local and getrefcount's argument: nothing else holds it
+    gc.collect()
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    for _ in range(1000):
+        hl.train(max_hits=20, eval_hits=10, eval_burn_in_hits=0)
+    gc.collect()
+    grown_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
+    assert grown_kb < 20 * 1024, f"resident set grew by {grown_kb} KB over 1000 calls"
