@@ -48,6 +48,8 @@ SnapshotStore::SnapshotStore(std::string dir, std::string config_hash) : dir_(st
   if (!fs::is_directory(dir_, ec)) return;
   for (const auto& e : fs::directory_iterator(dir_, ec)) {
     const std::string p = e.path().string();
+    // A temporary file is a write that a kill cut short (a finished one is renamed): never valid.
+    if (e.path().extension() == ".tmp") fs::remove(e.path(), ec);
     if (e.path().extension() != ".snap") continue;
     std::ifstream in(p, std::ios::binary);
     files_[p] = read_learners(in, p, nullptr);

@@ -18,7 +18,8 @@ namespace hybridlearn {
 
 class SnapshotStore {
  public:
-  // Reads the names of the snapshots in `dir` (created on the first save).
+  // Reads the names of the snapshots in `dir` (created on the first save) and deletes the
+  // temporary files of writes a kill cut short.
   SnapshotStore(std::string dir, std::string config_hash);
   const std::string& dir() const noexcept { return dir_; }
   // Writes the standing batch of `learners` (thread-safe).
