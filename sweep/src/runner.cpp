@@ -186,6 +186,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
         auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
         if (t != traces.end()) t->second->close();
       }
+      if (o.after_batch) o.after_batch();
     };
     train_parallel(src, make_integrator_factory(spec), po);
     if (o.cancel && o.cancel->load()) return;
@@ -321,10 +322,12 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     ro.snapshots = &snapshots;
     ro.snapshot_interval_s = o.checkpoint_interval_s >= 0.0 ? o.checkpoint_interval_s : c.checkpoint_interval_s;
     ro.snapshot_now = o.snapshot_now;
+    ro.after_batch = [&] {
+      if (w.flush_if_due()) snapshots.prune(in_results);
+    };
     run_learners(c, todo, ro, [&](int i, const std::string& row, const LaneResult& r) {
                    w.add(i, row, r);
                    ++s.ran;
-                   if (w.flush_if_due()) snapshots.prune(in_results);
                    report();
                  });
   }

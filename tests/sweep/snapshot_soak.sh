@@ -28,6 +28,7 @@ while [ "$cycles" -lt 20 ]; do
     0) ;;                                    # it finished before the signal
     130) terms=$((terms + 1)) ;;             # SIGTERM: snapshots written, clean exit
     137) kills=$((kills + 1)) ;;             # SIGKILL
+    143) kills=$((kills + 1)) ;;             # SIGTERM before the handler was installed (a slow start): a kill
     *) echo "cycle $cycles: exit $rc after SIG$sig"; cat "$work/stderr.log"; exit 1 ;;
   esac
   if grep -q '"status": "complete"' "$d/manifest.json" 2>/dev/null; then

@@ -86,6 +86,9 @@ struct RunOptions {
   std::string trace_culprit = "output.traces";  // names the trace in an error
   const std::atomic<bool>* cancel = nullptr;    // set to stop after the running batches
   SnapshotStore* snapshots = nullptr;           // in-flight snapshots of the running batches (null: none)
+  // Called (serialised) after the rows of each batch: a writer that flushes here never writes
+  // part of a batch's rows, so a batch's snapshot and its rows never disagree on disk.
+  std::function<void()> after_batch;
   double snapshot_interval_s = 0.0;
   const std::atomic<bool>* snapshot_now = nullptr;
 };
