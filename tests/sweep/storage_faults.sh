@@ -31,16 +31,15 @@ expect_fault "file-size limit" "$d" "File too large"
 cmp "$work/full/results.csv" "$d/results.csv"
 echo "file-size limit: exit 2 naming the snapshot and EFBIG, files intact, resumed run identical"
 
-# 2. The snapshot directory becomes a file while the sweep runs.
+# 2. The snapshot directory cannot be made: a file stands where it goes, so the first snapshot,
+# which comes after results.csv and manifest.json are written, fails (ENOTDIR / EEXIST). Put
+# there before the sweep starts: replacing a directory the sweep may recreate at any moment races.
 d=$work/unwritable
 rc=0
-"$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --checkpoint-interval 0.05 2> "$d.err" &
-pid=$!
-for _ in $(seq 100); do [ -d "$d/snapshots" ] && break; sleep 0.02; done
-mv "$d/snapshots" "$d/snapshots.moved" && echo "not a directory" > "$d/snapshots"
-wait "$pid" || rc=$?
-expect_fault "unwritable snapshot directory" "$d" "Not a directory\|cannot create\|cannot write\|cannot rename\|No such file"
-rm "$d/snapshots" && mv "$d/snapshots.moved" "$d/snapshots"
+mkdir -p "$d" && echo "not a directory" > "$d/snapshots"
+"$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --checkpoint-interval 0.05 2> "$d.err" || rc=$?
+expect_fault "unwritable snapshot directory" "$d" "Not a directory\|cannot create\|cannot write\|cannot rename\|No such file\|File exists"
+rm "$d/snapshots"
 "$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null
 cmp "$work/full/results.csv" "$d/results.csv"
 echo "unwritable snapshot directory: exit 2 naming the file and the cause, files intact, resumed run identical"
