@@ -449,10 +449,7 @@ void Learner::pause_at_checkpoint(LearnerBatch& b, int lane) {
 // On a copy of a paused lane: the frozen greedy evaluation from where the lane stands.
 void Learner::begin_frozen_evaluation(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
-  b.phase[L] = LanePhase::evaluating;
-  b.eval_hits[L] = 0;
-  b.eval_t0[L] = b.t[L];
-  b.eval_r0[L] = b.x[b.at(b.system().reward_row(), lane)];
+  start_evaluation(b, Hit{lane, b.beta[L], b.t[L], b.x[b.at(b.system().reward_row(), lane)], 0.0});
   begin_segment(b, lane, b.beta[L], decide(b, lane, b.beta[L], false));
 }
 

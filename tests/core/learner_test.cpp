@@ -388,7 +388,9 @@ TEST(Learner, MaxStateExplorationsCapsEachStatesExplorations) {
       long total = 0;
       for (int s = 0; s < b.shape().states(); ++s) {
         const long e = b.state_explores[b.at(s, l)];
-        if (cap > 0) EXPECT_LE(e, cap) << "lane " << l << " state " << s;
+        if (cap > 0) {
+          EXPECT_LE(e, cap) << "lane " << l << " state " << s;
+        }
         total += e;
       }
       // Every exploration is counted at its state (the last learning decision too, which the
@@ -396,8 +398,11 @@ TEST(Learner, MaxStateExplorationsCapsEachStatesExplorations) {
       const long followed = b.results[static_cast<std::size_t>(l)].explore_hits;
       EXPECT_GE(total, followed) << "lane " << l;
       EXPECT_LE(total, followed + 1) << "lane " << l;
-      if (cap > 0) EXPECT_LE(b.results[static_cast<std::size_t>(l)].explore_hits, cap * b.shape().states());
-      else EXPECT_GT(b.results[static_cast<std::size_t>(l)].explore_hits, 3 * b.shape().states());
+      if (cap > 0) {
+        EXPECT_LE(b.results[static_cast<std::size_t>(l)].explore_hits, cap * b.shape().states());
+      } else {
+        EXPECT_GT(b.results[static_cast<std::size_t>(l)].explore_hits, 3 * b.shape().states());
+      }
     }
   }
 }

@@ -333,7 +333,9 @@ TEST(Serpent, SeedDeterminesEveryLibrary) {
                           c = library_controllers(lib, 6, 40, 43);
     EXPECT_EQ(a, b) << to_string(lib);
     EXPECT_NE(a, c) << to_string(lib);
-    if (lib != SerpentLibrary::random) EXPECT_NE(a, library_controllers(SerpentLibrary::random, 6, 40, 42));
+    if (lib != SerpentLibrary::random) {
+      EXPECT_NE(a, library_controllers(SerpentLibrary::random, 6, 40, 42));
+    }
   }
 }
 
