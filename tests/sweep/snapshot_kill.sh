@@ -7,6 +7,7 @@
 # SIGTERM: the sweep writes a snapshot of every running batch at once, exits 130 and resumes
 # identically. Usage: snapshot_kill.sh HYBRIDLEARN CONFIG WORKDIR
 set -euo pipefail
+shopt -s nullglob
 hl=$1 cfg=$2 work=$3
 interval=0.1
 rm -rf "$work" && mkdir -p "$work"
@@ -26,10 +27,10 @@ for k in 1 2 3 4 5; do
   kill -KILL "$pid" 2>/dev/null || true
   killed_at=$(date +%s%N)
   wait "$pid" 2>/dev/null || true
-  snaps=$(ls "$d"/snapshots/*.snap 2>/dev/null | wc -l)
+  files=("$d"/snapshots/*.snap)  # nullglob: none when the kill fell before the first snapshot
+  snaps=${#files[@]}
   worst=0
-  for f in "$d"/snapshots/*.snap; do
-    [ -e "$f" ] || continue
+  for f in "${files[@]}"; do
     age=$(( (killed_at - $(date -r "$f" +%s%N)) / 1000000 ))
     [ "$age" -gt "$worst" ] && worst=$age
   done
@@ -52,7 +53,8 @@ kill -TERM "$pid"
 rc=0
 wait "$pid" || rc=$?
 [ "$rc" -eq 130 ] || { echo "SIGTERM: exit $rc, expected 130"; exit 1; }
-snaps=$(ls "$d"/snapshots/*.snap 2>/dev/null | wc -l)
+files=("$d"/snapshots/*.snap)
+snaps=${#files[@]}
 [ "$snaps" -ge 1 ] || { echo "SIGTERM: no snapshot written"; exit 1; }
 grep -q '"status": "interrupted"' "$d/manifest.json"
 "$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null
