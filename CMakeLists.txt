@@ -122,6 +122,7 @@ hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hy
 hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
   sweep/src/config.cpp
   sweep/src/point.cpp
+  sweep/src/replay.cpp
   sweep/src/results.cpp
   sweep/src/runner.cpp
   sweep/src/snapshots.cpp)
@@ -174,7 +175,7 @@ if(HYBRIDLEARN_PYTHON AND pybind11_FOUND)
   foreach(layer ${HYBRIDLEARN_LAYERS})
     set_target_properties(${layer} PROPERTIES POSITION_INDEPENDENT_CODE ON)  # linked into a shared module
   endforeach()
-  pybind11_add_module(hybridlearn_python python/module.cpp)
+  pybind11_add_module(hybridlearn_python python/module.cpp python/convert.cpp python/py_system.cpp python/run_control.cpp)
   set_target_properties(hybridlearn_python PROPERTIES OUTPUT_NAME hybridlearn LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
   target_link_libraries(hybridlearn_python PRIVATE hybridlearn_sweep tomlplusplus::tomlplusplus hybridlearn_warnings)
   set(HYBRIDLEARN_PYTHON_DIR lib/python3/dist-packages CACHE STRING "where cmake --install puts the module (on Debian's sys.path under /usr/local)")

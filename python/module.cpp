@@ -2,235 +2,349 @@
 // one-point sweep (sweep/config.hpp single_point_sweep), sweep() runs a TOML config or a dict;
 // both return the rows of results.csv as a numpy structured array (a pandas DataFrame with
 // frame=True). Keys come from the one parameter schema, so the keys, defaults and errors are the
-// CLI's and the sweeps'. The GIL is released while C++ trains. docs/python.md.
+// CLI's and the sweeps'. C++ trains on its own thread without the GIL; Ctrl-C stops it and keeps
+// the finished learners (run_control.hpp). Systems can be defined in Python (py_system.hpp).
+// docs/python.md.
+#include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
+#include <pybind11/eval.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <future>
 #include <cstdint>
-#include <fstream>
+#include <map>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include <toml++/toml.h>
-
+#include "convert.hpp"
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/learner_params.hpp"
+#include "hybridlearn/core/rng.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
+#include "hybridlearn/sweep/replay.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/sweep/runner.hpp"
 #include "hybridlearn/systems/registry.hpp"
+#include "py_system.hpp"
+#include "run_control.hpp"
 
 namespace py = pybind11;
 namespace hl = hybridlearn;
+namespace hp = hybridlearn::python;
 
 namespace {
-
-// A Python value as the KeySpec's type; TypeError naming the key otherwise.
-hl::KeyValue key_value(const hl::KeySpec& spec, const py::handle& v) {
-  const std::string& k = spec.name;
-  switch (spec.type) {
-    case hl::KeyType::integer:
-      if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v))
-        throw py::type_error(k + ": expected an integer, got " + std::string(py::str(v.get_type().attr("__name__"))));
-      return static_cast<std::int64_t>(v.cast<long long>());
-    case hl::KeyType::real:
-      if (py::isinstance<py::bool_>(v) || !(py::isinstance<py::float_>(v) || py::isinstance<py::int_>(v)))
-        throw py::type_error(k + ": expected a number, got " + std::string(py::str(v.get_type().attr("__name__"))));
-      return v.cast<double>();
-    case hl::KeyType::boolean:
-      if (!py::isinstance<py::bool_>(v))
-        throw py::type_error(k + ": expected True or False, got " + std::string(py::str(v.get_type().attr("__name__"))));
-      return v.cast<bool>();
-    case hl::KeyType::choice:
-      if (!py::isinstance<py::str>(v))
-        throw py::type_error(k + ": expected a string, got " + std::string(py::str(v.get_type().attr("__name__"))));
-      return v.cast<std::string>();
-  }
-  throw py::type_error(k + ": unknown key type");
-}
-
-const hl::KeySpec* find(const std::vector<hl::KeySpec>& specs, const std::string& name) {
-  for (const auto& s : specs)
-    if (s.name == name) return &s;
-  return nullptr;
-}
-
-// keyword -> "section.key": the system's keys, then the learner's, then the integrator's
-// (`integrator` itself is integrator.name).
-hl::Settings settings_of(const std::string& system, const py::dict& keys) {
-  const hl::SystemDescriptor& d = [&]() -> const hl::SystemDescriptor& {
-    try {
-      return hl::find_system(system);
-    } catch (const hl::ValidationError& e) {
-      throw py::value_error("system: " + e.reason());
-    }
-  }();
-  hl::Settings s;
-  s["system.name"] = hl::Setting{system, 0};
-  for (const auto& [kh, v] : keys) {
-    const std::string key = py::str(kh);
-    if (const hl::KeySpec* k = find(d.keys, key)) s["system." + key] = hl::Setting{key_value(*k, v), 0};
-    else if (const hl::KeySpec* l = find(hl::learner_key_specs(), key)) s["learner." + key] = hl::Setting{key_value(*l, v), 0};
-    else if (key == "integrator") s["integrator.name"] = hl::Setting{key_value(*find(hl::integrator_keys(), "name"), v), 0};
-    else if (const hl::KeySpec* i = find(hl::integrator_keys(), key)) s["integrator." + key] = hl::Setting{key_value(*i, v), 0};
-    else
-      throw py::value_error(key + ": not a key of system '" + system + "', the learner or the integrator (expected one of " +
-                            hl::key_names(d.keys) + "; " + hl::key_names(hl::learner_key_specs()) + "; integrator, rtol, atol)");
-  }
-  return s;
-}
-
-// The rows of results.csv (header `columns`) as a numpy structured array: counts int64 (-1 where
-// the file has an empty cell), rates and times float64 (NaN), seeds uint64, text as Python str.
-py::object rows_to_array(const std::vector<std::string>& columns, const std::vector<std::string>& rows) {
-  static const std::vector<std::string> ints = {"learner", "point", "trial", "periodic", "periodic_iterations",
-                                                "learning_hits", "explore_hits", "integrator_steps", "rhs_evals",
-                                                "corner_fallbacks", "steady", "steady_iterations", "hits_to_target"};
-  static const std::vector<std::string> reals = {"greedy_rate", "pct_reference", "pct_bound", "sim_time", "wall_s"};
-  auto is = [](const std::vector<std::string>& v, const std::string& c) { return std::find(v.begin(), v.end(), c) != v.end(); };
-  py::module_ np = py::module_::import("numpy");
-  py::list dtype, records;
-  for (const auto& c : columns)
-    dtype.append(py::make_tuple(c, c == "seed" ? "u8" : is(ints, c) ? "i8" : is(reals, c) ? "f8" : "O"));
-  for (const auto& row : rows) {
-    std::string line = row;
-    if (!line.empty() && line.back() == '\n') line.pop_back();
-    const std::vector<std::string> f = hl::split_csv_line(line);
-    py::list rec;
-    for (std::size_t j = 0; j < columns.size(); ++j) {
-      const std::string& c = columns[j];
-      if (c == "seed") rec.append(py::int_(std::stoull(f[j])));
-      else if (is(ints, c)) rec.append(f[j].empty() ? -1LL : std::stoll(f[j]));
-      else if (is(reals, c)) rec.append(f[j].empty() ? std::numeric_limits<double>::quiet_NaN() : std::stod(f[j]));
-      else rec.append(py::str(f[j]));
-    }
-    records.append(py::tuple(rec));
-  }
-  return np.attr("array")(records, py::arg("dtype") = np.attr("dtype")(dtype));
-}
 
 py::object finish(py::object array, bool frame) {
   if (!frame) return array;
   return py::module_::import("pandas").attr("DataFrame")(array);
 }
 
-py::object train(const std::string& system, int trials, long long seed, int threads, int batch, bool frame,
-                 const py::kwargs& keys) {
+// Ctrl-C arrived: raise hybridlearn.Interrupted (a KeyboardInterrupt) carrying what finished.
+[[noreturn]] void raise_interrupted(const std::string& message, const py::object& results, const py::object& out) {
+  const py::object cls = py::module_::import("hybridlearn").attr("Interrupted");
+  const py::object e = cls(message, results, out);
+  PyErr_SetObject(cls.ptr(), e.ptr());
+  throw py::error_already_set();
+}
+
+bool is_keyboard_interrupt(const py::error_already_set& e) { return e.matches(PyExc_KeyboardInterrupt); }
+
+// trace: None, a learner index, or a list of them; the indices asked for, each checked.
+std::vector<int> trace_indices(const py::object& trace, int trials) {
+  std::vector<int> v;
+  if (trace.is_none()) return v;
+  if (py::isinstance<py::int_>(trace) && !py::isinstance<py::bool_>(trace)) v.push_back(trace.cast<int>());
+  else if (py::isinstance<py::list>(trace) || py::isinstance<py::tuple>(trace)) v = trace.cast<std::vector<int>>();
+  else throw py::type_error("trace: expected a learner index or a list of them");
+  for (int i : v)
+    if (i < 0 || i >= trials) throw py::value_error("trace: learner " + std::to_string(i) + " is not in [0, trials)");
+  return v;
+}
+
+// A seed: any integer in [0, 2^64).
+std::uint64_t seed_of(const py::int_& seed) {
+  if (seed < py::int_(0) || seed >= py::int_(py::module_::import("builtins").attr("pow")(2, 64)))
+    throw py::value_error("seed: must be in [0, 2**64), got " + std::string(py::repr(seed)));
+  return seed.cast<std::uint64_t>();
+}
+
+py::object train(const std::string& system, int trials, const py::int_& seed, int threads, int batch, bool frame,
+                 const py::object& trace, const py::object& progress, const py::kwargs& keys) {
   if (trials < 1) throw py::value_error("trials: must be at least 1, got " + std::to_string(trials));
   if (threads < 0) throw py::value_error("threads: must be >= 0 (0 = all hardware threads)");
   if (batch < 1) throw py::value_error("batch: must be at least 1");
-  if (seed < 0) throw py::value_error("seed: must be >= 0");
+  const std::vector<int> traced = trace_indices(trace, trials);
   hl::SweepConfig c;
   try {
-    c = hl::single_point_sweep(settings_of(system, keys), static_cast<std::uint64_t>(seed), trials, hl::SeedScheme::train, batch);
+    c = hl::single_point_sweep(hp::settings_of(system, keys), seed_of(seed), trials, hl::SeedScheme::train, batch);
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
   std::vector<int> all(static_cast<std::size_t>(trials));
   for (int i = 0; i < trials; ++i) all[static_cast<std::size_t>(i)] = i;
   std::vector<std::string> rows(all.size());
+  std::map<int, std::unique_ptr<hp::TraceCollector>> traces;
+  for (int i : traced) traces[i] = std::make_unique<hp::TraceCollector>();
+  std::atomic<bool> stop{false};
+  hp::Progress count;
+  count.total = trials;
   hl::RunOptions ro;
   ro.threads = threads;
-  {
-    py::gil_scoped_release release;
-    hl::run_learners(c, all, ro, [&](int i, const std::string& row, const hl::LaneResult&) { rows[static_cast<std::size_t>(i)] = row; });
-  }
-  return finish(rows_to_array(hl::results_columns(c.coord_names, c.wall_time), rows), frame);
-}
-
-// A Python dict as TOML text (tables, arrays, strings, numbers, booleans).
-toml::table to_toml(const py::dict& d);
-void put(toml::table& t, const std::string& k, const py::handle& v);
-toml::array to_toml_array(const py::handle& v) {
-  toml::array a;
-  for (const auto& e : v) {
-    if (py::isinstance<py::dict>(e)) a.push_back(to_toml(e.cast<py::dict>()));
-    else if (py::isinstance<py::bool_>(e)) a.push_back(e.cast<bool>());
-    else if (py::isinstance<py::int_>(e)) a.push_back(e.cast<std::int64_t>());
-    else if (py::isinstance<py::float_>(e)) a.push_back(e.cast<double>());
-    else if (py::isinstance<py::str>(e)) a.push_back(e.cast<std::string>());
-    else throw py::type_error("sweep: an array element of type " + std::string(py::str(e.get_type().attr("__name__"))));
-  }
-  return a;
-}
-void put(toml::table& t, const std::string& k, const py::handle& v) {
-  if (py::isinstance<py::dict>(v)) t.insert(k, to_toml(v.cast<py::dict>()));
-  else if (py::isinstance<py::bool_>(v)) t.insert(k, v.cast<bool>());
-  else if (py::isinstance<py::int_>(v)) t.insert(k, v.cast<std::int64_t>());
-  else if (py::isinstance<py::float_>(v)) t.insert(k, v.cast<double>());
-  else if (py::isinstance<py::str>(v)) t.insert(k, v.cast<std::string>());
-  else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v)) t.insert(k, to_toml_array(v));
-  else throw py::type_error(k + ": a value of type " + std::string(py::str(v.get_type().attr("__name__"))));
-}
-toml::table to_toml(const py::dict& d) {
-  toml::table t;
-  for (const auto& [k, v] : d) put(t, py::str(k), v);
-  return t;
-}
-
-py::object sweep(const py::object& config, const py::object& out, bool resume, int threads, bool frame) {
-  hl::SweepConfig c;
+  ro.cancel = &stop;
+  ro.snapshot_now = &stop;
+  if (!traces.empty())
+    ro.trace_sink = [&traces](int i) -> hl::TraceSink* {
+      auto it = traces.find(i);
+      return it == traces.end() ? nullptr : it->second.get();
+    };
+  auto work = [&] {
+    hl::run_learners(c, all, ro, [&](int i, const std::string& row, const hl::LaneResult&) {
+      rows[static_cast<std::size_t>(i)] = row;
+      ++count.done;
+    });
+  };
+  const auto columns = hl::results_columns(c.coord_names, c.wall_time);
+  auto finished = [&] {
+    std::vector<std::string> done;
+    for (const auto& r : rows)
+      if (!r.empty()) done.push_back(r);
+    return finish(hp::rows_to_array(columns, done), frame);
+  };
   try {
-    if (py::isinstance<py::dict>(config)) {
-      std::ostringstream text;
-      text << to_toml(config.cast<py::dict>());
-      c = hl::parse_sweep_config_text(text.str(), "<dict>");
-    } else {
-      c = hl::parse_sweep_config(py::str(py::module_::import("os").attr("fspath")(config)));
-    }
+    hp::run_interruptible(work, stop, count, progress, "train");
+  } catch (const py::error_already_set& e) {
+    if (!is_keyboard_interrupt(e)) throw;
+    raise_interrupted("train: interrupted; " + std::to_string(count.done.load()) + " of " + std::to_string(trials) +
+                          " learners finished (in .results)",
+                      finished(), py::none());
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
+  py::object results = finished();
+  if (traced.empty()) return results;
+  if (py::isinstance<py::int_>(trace)) return py::make_tuple(results, traces.begin()->second->to_array());
+  py::dict d;
+  for (const auto& [i, t] : traces) d[py::int_(i)] = t->to_array();
+  return py::make_tuple(results, d);
+}
+
+hl::SweepConfig parse_config(const py::object& config) {
+  try {
+    if (py::isinstance<py::dict>(config)) {
+      std::ostringstream text;
+      text << hp::to_toml(config.cast<py::dict>());
+      return hl::parse_sweep_config_text(text.str(), "<dict>");
+    }
+    return hl::parse_sweep_config(py::str(py::module_::import("os").attr("fspath")(config)));
+  } catch (const hl::ValidationError& e) {
+    throw py::value_error(e.what());
+  }
+}
+
+py::object read_rows(const hl::SweepConfig& c, const std::string& dir, bool frame) {
+  const hl::ResultsTable t = hl::read_results(dir + "/results.csv", hl::results_header(c.coord_names, c.wall_time),
+                                              c.learner_count(), false);
+  std::vector<std::string> rows;
+  for (const auto& [i, row] : t.rows) rows.push_back(row);
+  return finish(hp::rows_to_array(hl::results_columns(c.coord_names, c.wall_time), rows), frame);
+}
+
+py::object sweep(const py::object& config, const py::object& out, bool resume, int threads, bool frame,
+                 const py::object& progress) {
+  const hl::SweepConfig c = parse_config(config);
   hl::SweepOptions so;
   so.out_dir = out.is_none() ? py::str(py::module_::import("tempfile").attr("mkdtemp")("", "hybridlearn-sweep-")).cast<std::string>()
                              : py::str(py::module_::import("os").attr("fspath")(out)).cast<std::string>();
   so.resume = resume;
   so.threads = threads;
+  std::atomic<bool> stop{false};
+  so.cancel = &stop;
+  so.snapshot_now = &stop;  // Ctrl-C: the running batches are snapshotted, so resume=True goes on from them
+  hp::Progress count;
+  count.total = c.learner_count();
+  so.progress = [&count](const hl::SweepProgress& p) { count.done = p.done; };
   hl::SweepSummary s;
   try {
-    py::gil_scoped_release release;
-    s = hl::run_sweep(c, so);
+    hp::run_interruptible([&] { s = hl::run_sweep(c, so); }, stop, count, progress, "sweep");
+  } catch (const py::error_already_set& e) {
+    if (!is_keyboard_interrupt(e)) throw;
+    raise_interrupted("sweep: interrupted; the finished rows are in " + so.out_dir + "/results.csv (resume=True goes on)",
+                      read_rows(c, so.out_dir, frame), py::str(so.out_dir));
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
-  const hl::ResultsTable t = hl::read_results(s.dir + "/results.csv", hl::results_header(c.coord_names, c.wall_time),
-                                              c.learner_count(), false);
-  std::vector<std::string> rows;
-  for (const auto& [i, row] : t.rows) rows.push_back(row);
-  return finish(rows_to_array(hl::results_columns(c.coord_names, c.wall_time), rows), frame);
+  return read_rows(c, s.dir, frame);
+}
+
+// simulate(): the segment ends of a replayed controller sequence as numpy arrays.
+py::dict simulate(const std::string& system, const py::object& controls, int links, const std::string& drag,
+                  const std::string& integrator, double rtol, double atol, const std::vector<double>& offsets,
+                  const std::vector<double>& length, const std::vector<double>& mass, const std::vector<double>& coeff) {
+  hl::ReplaySetup s;
+  s.system = system;
+  s.links = links;
+  s.drag = drag;
+  s.integrator = hl::IntegratorSpec{integrator, rtol, atol};
+  s.offsets = offsets;
+  s.length = length;
+  s.mass = mass;
+  s.coeff = coeff;
+  auto a = py::array_t<double, py::array::forcecast>::ensure(controls);
+  if (!a || a.ndim() != 2) throw py::value_error("controls: expected a 2-D array (segments, inputs)");
+  for (py::ssize_t r = 0; r < a.shape(0); ++r) {
+    std::vector<double> row;
+    for (py::ssize_t j = 0; j < a.shape(1); ++j) row.push_back(a.at(r, j));
+    s.controls.push_back(std::move(row));
+  }
+  hl::SegmentEnds e;
+  try {
+    py::gil_scoped_release release;
+    e = hl::replay_controls(s);
+  } catch (const hl::ValidationError& err) {
+    throw py::value_error(err.what());
+  }
+  const auto n = static_cast<py::ssize_t>(e.t.size()), w = static_cast<py::ssize_t>(e.n_internal + e.n_external);
+  py::dict d;
+  d["t"] = py::array_t<double>(n, e.t.data());
+  d["x_I"] = py::array_t<double>({n, static_cast<py::ssize_t>(e.n_internal)}, {w * 8, py::ssize_t{8}}, e.x.data());
+  d["x_E"] = py::array_t<double>({n, static_cast<py::ssize_t>(e.n_external)}, {w * 8, py::ssize_t{8}}, e.x.data() + e.n_internal);
+  d["failure"] = e.failure.empty() ? py::object(py::none()) : py::object(py::str(e.failure));
+  return d;
+}
+
+// problem(): learner `seed`'s world as a registered system draws it (controllers, boundaries,
+// initial state, parameters), as the dict a Python system's problem() returns.
+py::dict problem(const std::string& system, unsigned long long seed, const py::kwargs& keys) {
+  try {
+    const hl::SystemDescriptor& d = hl::find_system(system);
+    std::map<std::string, hl::KeyValue> given;
+    for (const auto& [k, v] : keys) {
+      const std::string key = py::str(k);
+      const hl::KeySpec* spec = hl::find_key(d.keys, key);
+      if (!spec) throw hl::ValidationError(key, "unknown key for system '" + system + "' (expected one of " + hl::key_names(d.keys) + ")");
+      given[key] = hp::key_value(*spec, v);
+    }
+    hl::SystemCache cache;
+    const hl::SystemBuild b = d.build(hl::SystemKeys(d, given), cache);
+    hl::LearningProblem p;
+    {
+      py::gil_scoped_release release;  // a Python system's problem() takes the GIL itself
+      p = b.make_problem(seed);
+    }
+    return hp::problem_to_dict(p);
+  } catch (const hl::ValidationError& e) {
+    throw py::value_error(e.what());
+  }
+}
+
+// _time_flow(): seconds per right-hand side of a registered system over `lanes` lanes, timed on a
+// C++ thread without the GIL as training calls it (a Python system takes the GIL per call).
+// The median of `repeats` runs of `calls` calls; bench/python_rhs.py tabulates it.
+double time_flow(const std::string& system, int lanes, int calls, int repeats) {
+  if (lanes < 1 || calls < 1 || repeats < 1) throw py::value_error("lanes, calls and repeats must be >= 1");
+  hl::SystemCache cache;
+  const hl::SystemDescriptor& d = hl::find_system(system);
+  const hl::SystemBuild b = d.build(hl::SystemKeys(d, {}), cache);
+  const hl::HybridSystem& sys = *b.system;
+  const auto L = static_cast<std::size_t>(lanes);
+  std::vector<double> x(static_cast<std::size_t>(sys.n_ode()) * L), u(static_cast<std::size_t>(sys.n_input()) * L),
+      p(static_cast<std::size_t>(sys.n_params()) * L, 1.0), dx(x.size());
+  for (std::size_t i = 0; i < x.size(); ++i) x[i] = 0.5 * std::sin(0.37 * static_cast<double>(i));
+  for (std::size_t i = 0; i < u.size(); ++i) u[i] = std::cos(0.11 * static_cast<double>(i));
+  std::vector<double> per_call;
+  {
+    py::gil_scoped_release release;
+    std::async(std::launch::async, [&] {
+      for (int r = 0; r < repeats; ++r) {
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int c = 0; c < calls; ++c) sys.flow(lanes, lanes, x.data(), u.data(), p.empty() ? nullptr : p.data(), dx.data());
+        per_call.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / calls);
+      }
+    }).get();
+  }
+  std::sort(per_call.begin(), per_call.end());
+  return per_call[per_call.size() / 2];
 }
 
 // help(train): every key of the schema with its default, generated from it.
 std::string train_doc() {
   std::string d =
-      "train(system='brockett', trials=1, seed=1, threads=0, batch=8, frame=False, **keys)\n\n"
+      "train(system='brockett', trials=1, seed=1, threads=0, batch=8, frame=False, trace=None, progress=None, **keys)\n\n"
       "Learns `trials` learners (as `hybridlearn train`) and returns their results.csv rows as a numpy\n"
-      "structured array (a pandas DataFrame with frame=True). Keys are those of docs/sweeps.md:\n";
+      "structured array (a pandas DataFrame with frame=True). trace=i (or a list): also learner i's\n"
+      "trace (the columns of train --trace), returned as (results, trace) (or (results, {i: trace})).\n"
+      "progress: None (a bar on stderr in a terminal or notebook), False, or a callable(done, total).\n"
+      "Ctrl-C raises hybridlearn.Interrupted (a KeyboardInterrupt) whose .results holds the finished\n"
+      "learners. Keys are those of docs/sweeps.md:\n";
   auto section = [&d](const std::string& title, const std::vector<hl::KeySpec>& keys) {
     d += "\n" + title + ":\n";
     for (const auto& k : keys)
       d += "  " + k.name + " = " + (k.default_text.empty() && k.default_value ? hl::to_string(*k.default_value) : k.default_text) +
            "  -- " + k.doc + "\n";
   };
-  for (const auto& s : hl::system_registry()) section("system '" + s.name + "'", s.keys);
+  for (const auto& s : hl::system_registry())
+    if (!s.keys.empty()) section("system '" + s.name + "'", s.keys);
   section("learner", hl::learner_key_specs());
   section("integrator (integrator=NAME)", hl::integrator_keys());
   return d + "\nA bad key or value raises ValueError naming the key; a value of the wrong type, TypeError.\n";
 }
 
+const char* const kInterruptedSource = R"(
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during train() or sweep(). .results: the finished learners' rows (as train() returns
+    them); .out: the sweep directory (sweep() only; resume=True goes on from it)."""
+    def __init__(self, message, results=None, out=None):
+        super().__init__(message)
+        self.results = results
+        self.out = out
+)";
+
 }  // namespace
 
 PYBIND11_MODULE(hybridlearn, m) {
   m.doc() = "hybridlearn: the batched trainer of O'Flaherty & Egerstedt, 'Low-Dimensional Learning for Complex Robots'";
+  py::exec(kInterruptedSource, m.attr("__dict__"));
+  py::exec(hp::kSystemClassSource, m.attr("__dict__"));
+  m.attr("Interrupted").attr("__module__") = "hybridlearn";
+  m.attr("System").attr("__module__") = "hybridlearn";
   m.def("train", &train, py::arg("system") = "brockett", py::arg("trials") = 1, py::arg("seed") = 1, py::arg("threads") = 0,
-        py::arg("batch") = 8, py::arg("frame") = false, train_doc().c_str());
+        py::arg("batch") = 8, py::arg("frame") = false, py::arg("trace") = py::none(), py::arg("progress") = py::none(),
+        train_doc().c_str());
   m.def("sweep", &sweep, py::arg("config"), py::arg("out") = py::none(), py::arg("resume") = false, py::arg("threads") = 0,
-        py::arg("frame") = false,
-        "sweep(config, out=None, resume=False, threads=0, frame=False)\n\n"
+        py::arg("frame") = false, py::arg("progress") = py::none(),
+        "sweep(config, out=None, resume=False, threads=0, frame=False, progress=None)\n\n"
         "Runs a sweep (a TOML path, or a dict of the same tables) into `out` (a new temporary directory\n"
-        "when None) as `hybridlearn sweep` does, and returns its results.csv rows as train() does.");
+        "when None) as `hybridlearn sweep` does, and returns its results.csv rows as train() does.\n"
+        "Ctrl-C snapshots the running batches and raises hybridlearn.Interrupted (.results, .out).");
+  m.def("simulate", &simulate, py::arg("system") = "serpent", py::arg("controls"), py::arg("links") = 15,
+        py::arg("drag") = "componentwise", py::arg("integrator") = "cvode", py::arg("rtol") = 1e-10, py::arg("atol") = 1e-12,
+        py::arg("offsets") = std::vector<double>{}, py::arg("length") = std::vector<double>{},
+        py::arg("mass") = std::vector<double>{}, py::arg("coeff") = std::vector<double>{},
+        "simulate(system='serpent', controls, links=15, drag='componentwise', integrator='cvode', rtol=1e-10,\n"
+        "         atol=1e-12, offsets=[], length=[], mass=[], coeff=[])\n\n"
+        "Replays controls (segments x inputs), one row per segment, as `hybridlearn simulate` does, and\n"
+        "returns the segment ends: {'t': (S+1,), 'x_I': (S+1, n_I), 'x_E': (S+1, n_E), 'failure': None or str}\n"
+        "(row 0 is the start).");
+  m.def("problem", &problem, py::arg("system"), py::arg("seed"),
+        "problem(system, seed, **system_keys) -> dict\n\n"
+        "Learner world `seed` of a registered system: controllers, normals, centre, offsets, offset_min,\n"
+        "offset_max, initial_state, params (the dict a Python system's problem() returns).");
+  m.def("register_system", &hp::register_python_system, py::arg("system"), py::arg("replace") = false,
+        "register_system(system, replace=False)\n\n"
+        "Adds a system defined in Python (a hybridlearn.System; see help(hybridlearn.System)), so that\n"
+        "train(system=name) and sweep configs name it. replace=True replaces one registered before.");
+  m.def("_time_flow", &time_flow, py::arg("system"), py::arg("lanes"), py::arg("calls"), py::arg("repeats") = 5,
+        "Seconds per right-hand side call of a registered system over `lanes` lanes (median of `repeats`).");
+  m.def("derive_seed", [](const py::int_& base, const py::int_& index) { return hl::derive_seed(seed_of(base), seed_of(index)); },
+        py::arg("base"), py::arg("index"),
+        "derive_seed(base, index): the seed of learner `index` of a sweep with seed `base` (seed scheme per_trial).");
   m.def("systems", [] {
     std::vector<std::string> v;
     for (const auto& s : hl::system_registry()) v.push_back(s.name);

@@ -167,6 +167,11 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       po.restore = [&o, learners_of](int lo, int hi, LearnerBatch& b) { return o.snapshots->restore(learners_of(lo, hi), b); };
       po.snapshot_interval_s = o.snapshot_interval_s;
       po.snapshot_now = o.snapshot_now;
+    } else if (o.snapshot_now) {
+      // No store: snapshot_now still stops the running batches at their next standstill (a
+      // caller's Ctrl-C); their learners are simply not reported.
+      po.save = [](int, int, const LearnerBatch&) {};
+      po.snapshot_now = o.snapshot_now;
     }
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
     for (std::size_t j = 0; j < idx.size(); ++j)
@@ -177,6 +182,8 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
         auto it = traces.find(j);
         return it == traces.end() ? nullptr : it->second.get();
       };
+    else if (o.trace_sink)
+      po.trace_for = [&](int j) { return o.trace_sink(idx[static_cast<std::size_t>(j)]); };
     po.on_chunk = [&](int lo, int hi, const LaneResult* res) {
       for (int j = lo; j < hi; ++j) {
         const int i = idx[static_cast<std::size_t>(j)];

@@ -30,6 +30,7 @@ int SystemKeys::count(const std::string& key) const {
 }
 
 namespace {
+constexpr std::size_t kBuiltIn = 3;  // the first entries of the list below
 std::vector<SystemDescriptor>& registry() {
   static std::vector<SystemDescriptor> list = {brockett_descriptor(), serpent_descriptor(), scooter_descriptor()};
   return list;
@@ -47,11 +48,18 @@ const SystemDescriptor& find_system(const std::string& name) {
   throw ValidationError("name", "unknown system '" + name + "' (available: " + names + ")");
 }
 
-void register_system(SystemDescriptor descriptor) {
+void register_system(SystemDescriptor descriptor, bool replace) {
   if (descriptor.name.empty() || !descriptor.build) throw ValidationError("name", "a system needs a name and a build function");
-  for (const auto& d : registry())
-    if (d.name == descriptor.name) throw ValidationError("name", "a system named '" + d.name + "' is already registered");
-  registry().push_back(std::move(descriptor));
+  auto& all = registry();
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    if (all[i].name != descriptor.name) continue;
+    if (!replace || i < kBuiltIn)
+      throw ValidationError("name", "a system named '" + descriptor.name + "' is already registered" +
+                                        (i < kBuiltIn ? " (built in)" : ""));
+    all[i] = std::move(descriptor);
+    return;
+  }
+  all.push_back(std::move(descriptor));
 }
 
 }  // namespace hybridlearn

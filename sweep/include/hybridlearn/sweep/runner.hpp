@@ -84,13 +84,16 @@ struct RunOptions {
   std::string trace_dir;   // the traces of config.traces go to trace_dir/learner-<i>.csv ...
   std::string trace_file;  // ... or, when set, learner 0's trace goes here (train --trace)
   std::string trace_culprit = "output.traces";  // names the trace in an error
+  // Where no CSV trace is asked for: learner i's trace rows go to trace_sink(i) (null: none);
+  // the Python module collects them into numpy arrays this way.
+  std::function<TraceSink*(int learner)> trace_sink;
   const std::atomic<bool>* cancel = nullptr;    // set to stop after the running batches
   SnapshotStore* snapshots = nullptr;           // in-flight snapshots of the running batches (null: none)
   // Called (serialised) after the rows of each batch: a writer that flushes here never writes
   // part of a batch's rows, so a batch's snapshot and its rows never disagree on disk.
   std::function<void()> after_batch;
   double snapshot_interval_s = 0.0;
-  const std::atomic<bool>* snapshot_now = nullptr;
+  const std::atomic<bool>* snapshot_now = nullptr;  // without `snapshots`: stop the running batches
 };
 
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.

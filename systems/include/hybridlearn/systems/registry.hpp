@@ -56,7 +56,9 @@ struct SystemDescriptor {
   std::string name;  // "brockett"
   std::string doc;   // one line
   std::vector<KeySpec> keys;
-  SystemBuild (*build)(const SystemKeys& keys, SystemCache& cache) = nullptr;
+  // A closure, so that a system defined at run time (a Python one, python/py_system.cpp) can
+  // carry its callables.
+  std::function<SystemBuild(const SystemKeys& keys, SystemCache& cache)> build;
 };
 
 // Every registered system: the built-in ones (Brockett, the serpent, the scooter), then those
@@ -65,8 +67,10 @@ const std::vector<SystemDescriptor>& system_registry();
 // Throws ValidationError("name", "unknown system 'x' (available: ...)").
 const SystemDescriptor& find_system(const std::string& name);
 // Adds a system (call before any sweep or train names it; not thread-safe). Throws
-// ValidationError("name", ...) when the name is taken or empty.
-void register_system(SystemDescriptor descriptor);
+// ValidationError("name", ...) when the name is empty or taken (by a built-in system, or by an
+// added one unless `replace`: then the added one is replaced, as a notebook re-running a cell
+// expects).
+void register_system(SystemDescriptor descriptor, bool replace = false);
 
 // Builds `cache[key]` once with make(); a build function's way to share its system object.
 template <class S, class Make>
