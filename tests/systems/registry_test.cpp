@@ -56,6 +56,27 @@ TEST(Registry, UserSystemsRegisterOnce) {
   EXPECT_THROW(hl::register_system(d), hl::ValidationError);
 }
 
+TEST(Registry, ReplaceSwapsAnAddedSystemInPlaceButNeverABuiltInOne) {
+  hl::SystemDescriptor d = hl::find_system("brockett");
+  d.name = "brockett-replaced";
+  hl::register_system(d);
+  const std::size_t size = hl::system_registry().size();
+  const hl::SystemDescriptor* slot = &hl::find_system("brockett-replaced");
+  d.doc = "second";
+  hl::register_system(d, /*replace=*/true);
+  EXPECT_EQ(hl::system_registry().size(), size);
+  EXPECT_EQ(&hl::find_system("brockett-replaced"), slot);
+  EXPECT_EQ(slot->doc, "second");
+  d.name = "serpent";
+  try {
+    hl::register_system(d, /*replace=*/true);
+    ADD_FAILURE() << "a built-in system was replaced";
+  } catch (const hl::ValidationError& e) {
+    EXPECT_NE(std::string(e.what()).find("built in"), std::string::npos) << e.what();
+  }
+  EXPECT_NE(hl::find_system("serpent").doc, "second");
+}
+
 TEST(Registry, SerpentControllersDefaultTo21PerLink) {
   const auto& d = hl::find_system("serpent");
   hl::SystemCache cache;
