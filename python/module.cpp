@@ -175,8 +175,13 @@ py::object sweep(const py::object& config, const py::object& out, bool resume, i
     hp::run_interruptible([&] { s = hl::run_sweep(c, so); }, stop, count, progress, "sweep");
   } catch (const py::error_already_set& e) {
     if (!is_keyboard_interrupt(e)) throw;
+    py::object rows = py::none();  // none yet when Ctrl-C came before the sweep wrote its files
+    try {
+      rows = read_rows(c, so.out_dir, frame);
+    } catch (const hl::Error&) {
+    }
     raise_interrupted("sweep: interrupted; the finished rows are in " + so.out_dir + "/results.csv (resume=True goes on)",
-                      read_rows(c, so.out_dir, frame), py::str(so.out_dir));
+                      rows, py::str(so.out_dir));
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
