@@ -18,6 +18,11 @@ PACKAGES=(
   python3-pytest python3-pandas                 # its tests (tests/python) and DataFrames
   libopenmpi-dev openmpi-bin   # mpirun -np R hybridlearn sweep (HYBRIDLEARN_MPI; CI runs 2 ranks)
   clang libclang-rt-14-dev     # libFuzzer targets over the config parser and results reader (tests/fuzz)
+  gcc-avr                  # avr-g++ for the scooter's firmware (scripts/build-firmware)
+  binutils-avr             # avr-size, avr-objcopy (its flash and RAM check, the .hex for avrdude)
+  avr-libc                 # the C library and headers for the ATmega328P
+  arduino-core-avr         # the Arduino core the sketch is built on (/usr/share/arduino/hardware/arduino/avr)
+  libsimavr-dev            # libsimavr: the firmware-in-the-loop harness (firmware_sim/)
 )
 missing=()
 for p in "${PACKAGES[@]}"; do

@@ -116,7 +116,6 @@ endforeach()
 
 # The Arduino sketch compiled on the host against a stub Arduino API, checked with the host codec.
 add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
-target_include_directories(hybridlearn_firmware_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/robot/stub_include)
 target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
 gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
 

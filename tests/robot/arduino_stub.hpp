@@ -22,14 +22,9 @@ inline unsigned long pulseIn(int, int, unsigned long timeout) {
   return arduino_stub::echo_us > timeout ? 0 : arduino_stub::echo_us;
 }
 
-class Servo {
- public:
-  void attach(int pin) { index_ = pin == 9 ? 0 : 1; }
-  void writeMicroseconds(int us) { arduino_stub::servo_us[index_] = us; }
-
- private:
-  int index_ = 0;
-};
+// The sketch's Timer1 servo code (AVR only) replaced: the pulse widths in us.
+inline void servos_begin(int us) { arduino_stub::servo_us[0] = arduino_stub::servo_us[1] = us; }
+inline void servo_write_us(int servo, int us) { arduino_stub::servo_us[servo] = us; }
 
 struct SerialStub {
   void begin(long) {}

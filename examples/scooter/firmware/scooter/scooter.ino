@@ -14,7 +14,13 @@
 // hobby servo reports no angle, so pos is the commanded target (the servo follows it at up to
 // ~5 rad/s, far faster than the learner's 1 rad/s). Watchdog: no valid command for 500 ms (host
 // gone, link down) -> rates 0, the servos hold still. Integer arithmetic only.
-#include <Servo.h>
+//
+// Build and flash: scripts/build-firmware (docs/robot-protocol.md). The servos are driven by
+// Timer1 directly (no Servo library); the host-side test (tests/robot/firmware_test.cpp) supplies
+// servos_begin() and servo_write_us() in place of the Timer1 code below.
+#if defined(__AVR__)
+#include <avr/sleep.h>
+#endif
 
 const long BAUD = 57600;
 const int SERVO1_PIN = 9, SERVO2_PIN = 10, TRIG_PIN = 7, ECHO_PIN = 8;
@@ -26,7 +32,6 @@ const long US_PER_RAD = 318;        // 1000 us per 180 degrees = 318.3 us/rad (a
 const unsigned long ECHO_TIMEOUT_US = 25000;  // ~4.3 m; no echo within it -> flag bit 0
 const int MAX_LINE = 80;            // the protocol's longest frame, '\n' included
 
-Servo servo1, servo2;
 long pos1_urad = 0, pos2_urad = 0;  // targets in micro-radians (fine enough to integrate 1 mrad/s at 20 Hz)
 long rate1 = 0, rate2 = 0;          // mrad/s
 unsigned int status_seq = 0, cmd_seq = 0;
@@ -107,7 +112,31 @@ long clamp_urad(long v, bool* hit) {
   return v;
 }
 
-void write_servo(Servo& s, long urad) { s.writeMicroseconds((int)(US_CENTRE + urad / 1000 * US_PER_RAD / 1000)); }
+#if defined(__AVR__)
+// Servos on Timer1: pin 9 = OC1A (PB1), pin 10 = OC1B (PB2). Fast PWM mode 14 (TOP = ICR1),
+// clk/8 = 0.5 us per tick, ICR1 = 39999: a 20 ms (50 Hz) period; the pin is set at BOTTOM and
+// cleared at OCR1x, so OCR1x = 2 x the pulse width in us. OCR1x are double-buffered in this mode
+// (a write takes effect at the next period), so a pulse is never cut short.
+void servos_begin(int us) {
+  TCCR1B = 0;  // stop the timer (init() left it in 8-bit phase-correct PWM)
+  TCCR1A = 0;  // normal mode: OCR1x are written directly, so the first pulse has the right width
+  TCNT1 = 0;
+  OCR1A = OCR1B = 2 * us;
+  TCCR1A = _BV(COM1A1) | _BV(COM1B1) | _BV(WGM11);  // non-inverting on both, WGM 14 ...
+  TCCR1B = _BV(WGM13) | _BV(WGM12);                 // ... (ICR1 is writable only in a mode that uses it)
+  ICR1 = 39999;
+  TCCR1B |= _BV(CS11);  // start, clk/8
+  pinMode(SERVO1_PIN, OUTPUT);
+  pinMode(SERVO2_PIN, OUTPUT);
+}
+
+void servo_write_us(int servo, int us) {
+  if (servo == 0) OCR1A = 2 * us;
+  else OCR1B = 2 * us;
+}
+#endif
+
+void write_servo(int servo, long urad) { servo_write_us(servo, (int)(US_CENTRE + urad / 1000 * US_PER_RAD / 1000)); }
 
 long distance_mm(bool* no_echo) {
   digitalWrite(TRIG_PIN, LOW);
@@ -120,29 +149,46 @@ long distance_mm(bool* no_echo) {
   return (long)(us * 343UL / 2000UL);  // 343 m/s, there and back
 }
 
+// Nothing to do before the next interrupt (Timer0's millis() tick every 1.024 ms, or a received
+// byte): idle sleep, in which the timers and the UART keep running. A byte that arrives between
+// read_serial() and the sleep waits in the receive buffer for at most one tick.
+void idle() {
+#if defined(__AVR__)
+  set_sleep_mode(SLEEP_MODE_IDLE);
+  sleep_mode();
+#endif
+}
+
 void setup() {
   Serial.begin(BAUD);
+#if defined(__AVR__) && F_CPU == 16000000L
+  // The core sets 57600 at 16 MHz without U2X (UBRR0 = 16: 58824 baud, +2.1 %, past the
+  // datasheet's recommended +-2.0 % for the receiver). Double speed, UBRR0 = 34: 57143 baud,
+  // -0.8 % (and exactly the Uno's USB bridge, an ATmega16U2 at 16 MHz with U2X).
+  UCSR0A |= _BV(U2X0);
+  UBRR0 = 34;
+#endif
   pinMode(TRIG_PIN, OUTPUT);
   pinMode(ECHO_PIN, INPUT);
-  servo1.attach(SERVO1_PIN);
-  servo2.attach(SERVO2_PIN);
-  write_servo(servo1, 0);  // start at the centre: inside every decision boundary
-  write_servo(servo2, 0);
+  servos_begin((int)US_CENTRE);  // start at the centre: inside every decision boundary
   next_ms = millis() + PERIOD_MS;
 }
 
 void loop() {
   read_serial();
   unsigned long now = millis();
-  if ((long)(now - next_ms) < 0) return;
+  if ((long)(now - next_ms) < 0) {
+    idle();
+    return;
+  }
   next_ms += PERIOD_MS;
   if (now - last_cmd_ms > WATCHDOG_MS) rate1 = rate2 = 0;
   bool at_limit = false, no_echo = false;
   // mrad/s * ms = urad
   pos1_urad = clamp_urad(pos1_urad + rate1 * PERIOD_MS, &at_limit);
   pos2_urad = clamp_urad(pos2_urad + rate2 * PERIOD_MS, &at_limit);
-  write_servo(servo1, pos1_urad);
-  write_servo(servo2, pos2_urad);
+  write_servo(0, pos1_urad);
+  write_servo(1, pos2_urad);
   long dist = distance_mm(&no_echo);
   int flags = (no_echo ? 1 : 0) | (at_limit ? 2 : 0);
   char body[72];
