@@ -6,8 +6,6 @@
 #include <unistd.h>
 
 #include "hybridlearn/core/error.hpp"
-#include "hybridlearn/systems/registry.hpp"
-#include "hybridlearn/systems/scooter.hpp"
 
 namespace hybridlearn::cli {
 
@@ -38,24 +36,9 @@ int run_robot_emulator(const RobotEmulatorOptions& o) {
   if (!(o.connect_timeout > 0)) throw ValidationError("--connect-timeout", "must be > 0");
   robot::EmulatorOptions e = o.emu;
   e.connect_timeout_ms = static_cast<int>(o.connect_timeout * 1000);
-  std::shared_ptr<const HybridSystem> plant;
-  try {
-    const SystemDescriptor& d = find_system(o.plant);
-    SystemCache cache;
-    plant = d.build(SystemKeys(d, {}), cache).system;  // the system's defaults (the scooter: forward)
-  } catch (const ValidationError& e) {
-    throw ValidationError("--plant", e.reason());
-  }
-  Eigen::VectorXd x0 = Eigen::VectorXd::Zero(plant->n_state());
-  // Direction-neutral: the emulator reports the distance, the host picks the sign to reward.
-  if (auto sc = std::dynamic_pointer_cast<const ScooterSystem>(plant)) {
-    for (int j = 0; j < 2; ++j) {
-      const auto J = static_cast<std::size_t>(j);
-      e.servo_zero[J] = 0.5 * (sc->params().theta_min[J] + sc->params().theta_max[J]);
-      x0[j] = e.servo_zero[J];  // both servos start at their centres
-    }
-  }
-  robot::RobotEmulator emu(plant, x0, e);
+  const robot::EmulatedPlant plant = robot::make_emulated_plant(o.plant);
+  e.servo_zero = plant.servo_zero;
+  robot::RobotEmulator emu(plant.system, plant.x0, e);
   robot::Pty pty = robot::open_pty();
   if (!o.link.empty()) {
     ::unlink(o.link.c_str());  // a stale link from an earlier run

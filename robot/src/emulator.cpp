@@ -7,36 +7,42 @@
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/robot/protocol.hpp"
+#include "hybridlearn/systems/registry.hpp"
+#include "hybridlearn/systems/scooter.hpp"
 
 namespace hybridlearn::robot {
 
-RobotEmulator::RobotEmulator(std::shared_ptr<const HybridSystem> plant, Eigen::VectorXd x0, EmulatorOptions options,
-                             Eigen::VectorXd params)
-    : sys_(std::move(plant)), o_(options) {
-  if (!sys_) throw ValidationError("emulator", "no plant");
-  if (sys_->n_internal() != 2 || sys_->n_input() != 2 || sys_->n_external() < 1)
+namespace {
+std::shared_ptr<const HybridSystem> checked_plant(std::shared_ptr<const HybridSystem> plant) {
+  if (!plant) throw ValidationError("emulator", "no plant");
+  if (plant->n_internal() != 2 || plant->n_input() != 2 || plant->n_external() < 1)
     throw ValidationError("--plant", "the emulator needs n_I = 2 servo angles, m = 2 rates and a distance; '" +
-                                         std::string(sys_->name()) + "' has n_I = " + std::to_string(sys_->n_internal()) +
-                                         ", m = " + std::to_string(sys_->n_input()));
+                                         std::string(plant->name()) + "' has n_I = " + std::to_string(plant->n_internal()) +
+                                         ", m = " + std::to_string(plant->n_input()));
+  return plant;
+}
+}  // namespace
+
+ServoPlant::ServoPlant(std::shared_ptr<const HybridSystem> plant, const Eigen::VectorXd& x0, double servo_limit,
+                       std::array<double, 2> servo_zero, Eigen::VectorXd params)
+    : sys_(checked_plant(std::move(plant))), zero_(servo_zero) {
   if (x0.size() != sys_->n_state()) throw ValidationError("emulator", "initial state has the wrong size");
-  if (!(o_.dt > 0.0 && std::isfinite(o_.dt))) throw ValidationError("--dt", "must be finite and > 0");
-  if (o_.substeps < 1) throw ValidationError("--substeps", "must be at least 1");
-  if (!(o_.time_scale >= 0.0)) throw ValidationError("--time-scale", "must be >= 0 (0: lockstep)");
   x_ = Eigen::VectorXd::Zero(sys_->n_ode());
   x_.head(sys_->n_state()) = x0;
   p_ = params.size() ? params : Eigen::VectorXd::Zero(std::max(1, sys_->n_params()));
   u_ = Eigen::VectorXd::Zero(2);
-  if (!(o_.servo_limit > 0.0)) throw ValidationError("--servo-limit", "must be > 0");
-  const Eigen::Vector2d zero(o_.servo_zero[0], o_.servo_zero[1]);
+  if (!(servo_limit > 0.0)) throw ValidationError("--servo-limit", "must be > 0");
+  const Eigen::Vector2d zero(zero_[0], zero_[1]);
   if (!zero.allFinite()) throw ValidationError("servo_zero", "must be finite");
-  const Eigen::Vector2d lim = Eigen::Vector2d::Constant(o_.servo_limit);
+  const Eigen::Vector2d lim = Eigen::Vector2d::Constant(servo_limit);
   lo_ = sys_->lower().head(2).cwiseMax(zero - lim);
   hi_ = sys_->upper().head(2).cwiseMin(zero + lim);
   if (!(lo_.array() < hi_.array()).all()) throw ValidationError("--servo-limit", "no servo range left inside the plant's bounds");
 }
 
-void RobotEmulator::step(double h) {
+void ServoPlant::step(const Eigen::Vector2d& u, double h) {
   // Classic RK4 on one lane (stride 1); the servos stop at the system's bounds.
+  u_ = u;
   const int n = sys_->n_ode();
   Eigen::VectorXd k1(n), k2(n), k3(n), k4(n), y(n);
   const double* p = sys_->n_params() ? p_.data() : nullptr;
@@ -49,6 +55,34 @@ void RobotEmulator::step(double h) {
   sys_->flow(1, 1, y.data(), u_.data(), p, k4.data());
   x_ += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   for (int j = 0; j < 2; ++j) x_[j] = std::clamp(x_[j], lo_[j], hi_[j]);
+}
+
+EmulatedPlant make_emulated_plant(const std::string& name) {
+  EmulatedPlant e;
+  try {
+    const SystemDescriptor& d = find_system(name);
+    SystemCache cache;
+    e.system = d.build(SystemKeys(d, {}), cache).system;
+  } catch (const ValidationError& err) {
+    throw ValidationError("--plant", err.reason());
+  }
+  e.x0 = Eigen::VectorXd::Zero(e.system->n_state());
+  if (auto sc = std::dynamic_pointer_cast<const ScooterSystem>(e.system)) {
+    for (int j = 0; j < 2; ++j) {
+      const auto J = static_cast<std::size_t>(j);
+      e.servo_zero[J] = 0.5 * (sc->params().theta_min[J] + sc->params().theta_max[J]);
+      e.x0[j] = e.servo_zero[J];  // both servos start at their centres
+    }
+  }
+  return e;
+}
+
+RobotEmulator::RobotEmulator(std::shared_ptr<const HybridSystem> plant, Eigen::VectorXd x0, EmulatorOptions options,
+                             Eigen::VectorXd params)
+    : o_(options), plant_(std::move(plant), x0, o_.servo_limit, o_.servo_zero, std::move(params)) {
+  if (!(o_.dt > 0.0 && std::isfinite(o_.dt))) throw ValidationError("--dt", "must be finite and > 0");
+  if (o_.substeps < 1) throw ValidationError("--substeps", "must be at least 1");
+  if (!(o_.time_scale >= 0.0)) throw ValidationError("--time-scale", "must be >= 0 (0: lockstep)");
 }
 
 EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* stop) {
@@ -104,11 +138,11 @@ EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* s
     f.ts = static_cast<std::uint32_t>(std::llround(t * 1000.0));
     f.cmd = cmd_seq;
     auto milli = [](double v) { return static_cast<std::int32_t>(std::clamp(std::round(v * 1000.0), -2e9, 2e9)); };
-    f.pos1 = milli(x_[0] - o_.servo_zero[0]);
-    f.pos2 = milli(x_[1] - o_.servo_zero[1]);
-    f.dist = milli(x_[2] + o_.distance_origin);
+    f.pos1 = milli(plant_.angle(0));
+    f.pos2 = milli(plant_.angle(1));
+    f.dist = milli(plant_.distance() + o_.distance_origin);
     for (int j = 0; j < 2; ++j)
-      if (x_[j] <= lo_[j] || x_[j] >= hi_[j]) f.flags |= kFlagServoLimit;
+      if (plant_.at_limit(j)) f.flags |= kFlagServoLimit;
     if ((o_.bad_reading_every && n % o_.bad_reading_every == 0) || (o_.bad_reading_after && n > o_.bad_reading_after)) {
       f.flags |= kFlagNoEcho;
       f.dist = 0;
@@ -142,7 +176,7 @@ EmulatorStats RobotEmulator::serve(LineChannel& port, const std::atomic<bool>* s
     if (!replied) ++st.missed_replies;
     if (t - last_cmd_t > o_.watchdog) u_.setZero();  // the firmware's watchdog
     const double h = o_.dt / o_.substeps;
-    for (int s = 0; s < o_.substeps; ++s) step(h);
+    for (int s = 0; s < o_.substeps; ++s) plant_.step(u_, h);
     t += o_.dt;
   }
 }

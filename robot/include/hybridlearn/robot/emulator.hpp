@@ -15,6 +15,41 @@
 
 namespace hybridlearn::robot {
 
+// The plant a simulated robot moves: a hybrid system with n_I = 2 servo angles, m = 2 rates and a
+// distance (x_E row 0), one lane stepped by classic RK4 on its batched flow, the servos stopped
+// at +-servo_limit about servo_zero and at the system's bounds. The emulator drives it with the
+// commanded rates; the firmware-in-the-loop harness with the rates of servos following pulses.
+class ServoPlant {
+ public:
+  // x0: the initial [x_I; x_E] (n_state); params: the system's parameters (n_params; empty: 0).
+  ServoPlant(std::shared_ptr<const HybridSystem> plant, const Eigen::VectorXd& x0, double servo_limit,
+             std::array<double, 2> servo_zero, Eigen::VectorXd params = {});
+  void step(const Eigen::Vector2d& u, double h);  // one RK4 step of h seconds at rates u
+  double angle(int j) const { return x_[j] - zero_[j]; }   // servo j's angle from its centre
+  bool at_limit(int j) const { return x_[j] <= lo_[j] || x_[j] >= hi_[j]; }
+  double min_angle(int j) const { return lo_[j] - zero_[j]; }  // servo j's range, from its centre
+  double max_angle(int j) const { return hi_[j] - zero_[j]; }
+  double distance() const { return x_[2]; }                // x_E row 0
+  const Eigen::VectorXd& state() const noexcept { return x_; }  // [x_I; x_E; r]
+  const HybridSystem& system() const noexcept { return *sys_; }
+
+ private:
+  std::shared_ptr<const HybridSystem> sys_;
+  std::array<double, 2> zero_;
+  Eigen::VectorXd x_, p_, u_, lo_, hi_;
+};
+
+// A registered system as the robot's plant, as `robot-emulator --plant NAME` builds it: the
+// system's defaults (the scooter: forward; the emulator reports the distance, the host picks the
+// sign to reward) and the servo centres (0 for Brockett; the scooter: the middle of each servo's
+// range, where both servos start). Throws ValidationError("--plant", ...) for an unknown name.
+struct EmulatedPlant {
+  std::shared_ptr<const HybridSystem> system;
+  Eigen::VectorXd x0;
+  std::array<double, 2> servo_zero{0.0, 0.0};
+};
+EmulatedPlant make_emulated_plant(const std::string& name);
+
 struct EmulatorOptions {
   double dt = 0.05;             // s of robot time per status frame (the firmware's 20 Hz)
   int substeps = 10;            // RK4 steps per frame
@@ -53,13 +88,12 @@ class RobotEmulator {
   // Serves one host on `port` until it disconnects, a fault ends the session, max_frames, or
   // `stop` becomes true. Closes the port when it hangs up on purpose.
   EmulatorStats serve(LineChannel& port, const std::atomic<bool>* stop = nullptr);
-  const Eigen::VectorXd& state() const noexcept { return x_; }  // [x_I; x_E; r]
+  const Eigen::VectorXd& state() const noexcept { return plant_.state(); }  // [x_I; x_E; r]
 
  private:
-  void step(double h);
-  std::shared_ptr<const HybridSystem> sys_;
   EmulatorOptions o_;
-  Eigen::VectorXd x_, p_, u_, lo_, hi_;
+  ServoPlant plant_;
+  Eigen::Vector2d u_ = Eigen::Vector2d::Zero();
 };
 
 }  // namespace hybridlearn::robot
