@@ -64,10 +64,11 @@ bool RobotPlant::reading_ok(const StatusFrame& f, std::string& why) const {
     return false;
   }
   const double p[2] = {f.pos1 / 1000.0, f.pos2 / 1000.0};
+  const double lo = std::min(lower_, -o_.servo_reach), hi = std::max(upper_, o_.servo_reach);
   for (int j = 0; j < 2; ++j)
-    if (p[j] < lower_ - o_.servo_tolerance || p[j] > upper_ + o_.servo_tolerance) {
-      why = "servo " + std::to_string(j + 1) + " at " + fmt(p[j]) + " rad, outside its limits [" + fmt(lower_) + ", " +
-            fmt(upper_) + "] rad";
+    if (p[j] < lo - o_.servo_tolerance || p[j] > hi + o_.servo_tolerance) {
+      why = "servo " + std::to_string(j + 1) + " at " + fmt(p[j]) + " rad, outside its reach [" + fmt(lo) + ", " +
+            fmt(hi) + "] rad";
       return false;
     }
   return true;

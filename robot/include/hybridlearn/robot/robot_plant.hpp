@@ -22,7 +22,12 @@ struct RobotPlantOptions {
   int retries = 3;               // timeouts in a row before LinkError ("silent robot")
   int startup_timeout_ms = 3000; // the first status frame (an Arduino resets when the port opens)
   int max_errors = 10;           // corrupt frames, or bad readings, in a row before LinkError
-  double servo_tolerance = 0.05; // rad a reported angle may lie outside the servo limits
+  // rad: the robot's servos stop at +-servo_reach about their centres (the firmware's LIMIT_MRAD,
+  // the emulator's --servo-limit). A reported angle between the learner's box and that reach is a
+  // real position (a boundary overshot by a frame or more), handled by the hit rule, not skipped;
+  // only angles beyond the reach (or the box, if wider) by more than servo_tolerance are bad readings.
+  double servo_reach = 0.8;
+  double servo_tolerance = 0.05;
   double distance_min = -1e300, distance_max = 1e300;  // m: readings outside are bad readings
   double rate_window = 0.2;      // s: the external rate at a hit is the slope over this much of the past
   std::function<void(const std::string&)> log;  // retries and skips; default: stderr
