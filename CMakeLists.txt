@@ -184,6 +184,50 @@ else()
   message(STATUS "hybridlearn: no Python module (pybind11 not found or HYBRIDLEARN_PYTHON=OFF)")
 endif()
 
+# The scooter's Arduino sketch built for its chip (an Uno: ATmega328P, 16 MHz) by
+# scripts/build-firmware, and the firmware-in-the-loop harness that runs it on simavr
+# (firmware_sim/, docs/robot-protocol.md). Both optional: on when gcc-avr, arduino-core-avr and
+# libsimavr-dev are found (scripts/install-deps.sh installs them; CI has them).
+find_program(HYBRIDLEARN_AVR_GXX avr-g++)
+find_program(HYBRIDLEARN_AVR_SIZE avr-size)
+find_path(HYBRIDLEARN_ARDUINO_CORE cores/arduino/Arduino.h PATHS /usr/share/arduino/hardware/arduino/avr NO_DEFAULT_PATH)
+if(HYBRIDLEARN_AVR_GXX AND HYBRIDLEARN_AVR_SIZE AND HYBRIDLEARN_ARDUINO_CORE)
+  set(HYBRIDLEARN_HAVE_AVR ON)
+endif()
+option(HYBRIDLEARN_FIRMWARE "Build the Arduino sketch for the Uno (needs gcc-avr, avr-libc, arduino-core-avr)" ON)
+if(HYBRIDLEARN_FIRMWARE AND HYBRIDLEARN_HAVE_AVR)
+  set(HYBRIDLEARN_FIRMWARE_ELF ${CMAKE_BINARY_DIR}/firmware/scooter.elf)
+  add_custom_command(OUTPUT ${HYBRIDLEARN_FIRMWARE_ELF} ${CMAKE_BINARY_DIR}/firmware/scooter.hex
+    COMMAND ${CMAKE_COMMAND} -E env ARDUINO_AVR=${HYBRIDLEARN_ARDUINO_CORE}
+            bash ${PROJECT_SOURCE_DIR}/scripts/build-firmware ${CMAKE_BINARY_DIR}/firmware
+    DEPENDS ${PROJECT_SOURCE_DIR}/scripts/build-firmware ${PROJECT_SOURCE_DIR}/examples/scooter/firmware/scooter/scooter.ino
+    COMMENT "Firmware: scooter.ino for the Uno (avr-g++)" VERBATIM)
+  add_custom_target(firmware ALL DEPENDS ${HYBRIDLEARN_FIRMWARE_ELF})
+else()
+  message(STATUS "hybridlearn: no firmware build (avr-g++, avr-size or the Arduino core not found, or HYBRIDLEARN_FIRMWARE=OFF)")
+endif()
+find_path(HYBRIDLEARN_SIMAVR_INCLUDE sim_avr.h PATH_SUFFIXES simavr)
+find_library(HYBRIDLEARN_SIMAVR_LIBRARY simavr)
+# Off in the tsan preset: libsimavr is not instrumented (TSan would report its memory as races).
+option(HYBRIDLEARN_FIRMWARE_SIM "Build the firmware-in-the-loop harness when libsimavr is found" ON)
+if(HYBRIDLEARN_FIRMWARE_SIM AND HYBRIDLEARN_FIRMWARE_ELF AND HYBRIDLEARN_SIMAVR_INCLUDE AND HYBRIDLEARN_SIMAVR_LIBRARY)
+  add_library(hybridlearn_firmware_sim STATIC firmware_sim/avr_loop.cpp)
+  target_include_directories(hybridlearn_firmware_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/firmware_sim)
+  # simavr's headers are C (and not warning-clean in C++): system headers.
+  target_include_directories(hybridlearn_firmware_sim SYSTEM PRIVATE ${HYBRIDLEARN_SIMAVR_INCLUDE})
+  target_link_libraries(hybridlearn_firmware_sim PUBLIC hybridlearn_robot PRIVATE ${HYBRIDLEARN_SIMAVR_LIBRARY} hybridlearn_warnings)
+  add_executable(hybridlearn_firmware_sim_cli firmware_sim/main.cpp)
+  set_target_properties(hybridlearn_firmware_sim_cli PROPERTIES OUTPUT_NAME hybridlearn-firmware-sim
+                        RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+  target_link_libraries(hybridlearn_firmware_sim_cli PRIVATE hybridlearn_firmware_sim CLI11::CLI11 hybridlearn_warnings)
+  target_compile_definitions(hybridlearn_firmware_sim_cli PRIVATE HYBRIDLEARN_FIRMWARE_ELF="${HYBRIDLEARN_FIRMWARE_ELF}")
+  add_dependencies(hybridlearn_firmware_sim_cli firmware)
+  set(HYBRIDLEARN_HAVE_FIRMWARE_SIM ON)
+else()
+  message(STATUS "hybridlearn: no firmware-in-the-loop harness or tests (needs the firmware build and libsimavr-dev, "
+                 "or HYBRIDLEARN_FIRMWARE_SIM=OFF)")
+endif()
+
 add_executable(train_brockett_batch examples/train_brockett_batch.cpp)
 set_target_properties(train_brockett_batch PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/examples)
 target_link_libraries(train_brockett_batch PRIVATE hybridlearn hybridlearn_warnings)

@@ -119,6 +119,22 @@ add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
 target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
 gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
 
+# The same sketch built for the Uno and run on simavr's ATmega328P (firmware_sim/, when gcc-avr,
+# arduino-core-avr and libsimavr-dev are found): in-process checks with the test as the host, and
+# `hybridlearn robot` learning through it (tests/robot/firmware_loop.sh).
+if(HYBRIDLEARN_HAVE_FIRMWARE_SIM)
+  add_executable(hybridlearn_firmware_sim_tests robot/firmware_sim_test.cpp)
+  target_link_libraries(hybridlearn_firmware_sim_tests PRIVATE hybridlearn_firmware_sim GTest::gtest_main hybridlearn_warnings)
+  target_compile_definitions(hybridlearn_firmware_sim_tests PRIVATE HYBRIDLEARN_FIRMWARE_ELF="${HYBRIDLEARN_FIRMWARE_ELF}")
+  add_dependencies(hybridlearn_firmware_sim_tests firmware)
+  gtest_discover_tests(hybridlearn_firmware_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+  foreach(case learn_forward learn_backward corrupt)
+    add_test(NAME firmware.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/firmware_loop.sh ${HL}
+             $<TARGET_FILE:hybridlearn_firmware_sim_cli> ${case} ${CMAKE_CURRENT_BINARY_DIR})
+    set_tests_properties(firmware.${case} PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)")
+  endforeach()
+endif()
+
 # The bad-input table (docs/reliability.md): 70+ commands with one thing wrong each.
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)
