@@ -3,7 +3,9 @@
 // to the simulated scooter (firmware_sim/avr_loop.hpp, docs/robot-protocol.md).
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <set>
@@ -57,6 +59,23 @@ void print_stats(const fs::FirmwareSim& sim, const fs::SimStats& st, double host
   }
   std::printf("firmware-sim: commands applied by the firmware (seen as a status frame's cmd): %ld intact, %ld corrupted\n",
               applied_intact, applied_corrupt);
+  // The HC-SR04 as the firmware measured it (pulseIn at 16 MHz) against the plant's distance.
+  double sum_err = 0.0, max_err = 0.0, sum_lag = 0.0;
+  long echoes = 0, lags = 0;
+  for (const fs::StatusSeen& s : st.status) {
+    if (!s.decoded || s.t_trigger <= 0.0) continue;
+    sum_lag += s.t_sent - s.t_trigger;
+    ++lags;
+    if (s.true_mm <= 0.0 || (s.flags & 1)) continue;
+    const double e = (static_cast<double>(s.dist_mm) - s.true_mm) / s.true_mm;
+    sum_err += e;
+    max_err = std::max(max_err, std::abs(e));
+    ++echoes;
+  }
+  if (echoes)
+    std::printf("firmware-sim: %ld distance readings: mean error %+.2f %%, largest %.2f %% (pulseIn against the plant)\n", echoes,
+                100.0 * sum_err / echoes, 100.0 * max_err);
+  if (lags) std::printf("firmware-sim: status frame's last byte %.2f ms after the trigger (mean)\n", 1e3 * sum_lag / lags);
   std::printf("firmware-sim: simulated %.2f s in %.2f s wall (%.1f x real time), %.1f status frames/s wall; distance %.4f m\n",
               st.sim_time, st.wall_time, st.wall_time > 0 ? st.sim_time / st.wall_time : 0.0,
               st.wall_time > 0 ? st.frames / st.wall_time : 0.0, st.final_distance);

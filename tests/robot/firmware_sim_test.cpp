@@ -33,11 +33,11 @@ SimOptions options() {
 class Chip {
  public:
   explicit Chip(SimOptions o) : pty_(open_pty()), sim_(std::move(o)) {
+    host = open_serial(pty_.slave_path, 57600);  // first: the chip starts when the port is open
     thread_ = std::thread([this] {
       stats_ = sim_.serve(pty_.master, &stop_);
       finished_ = true;
     });
-    host = open_serial(pty_.slave_path, 57600);
   }
   ~Chip() { finish(); }
   // Reads status frames (answering each with `reply`, if given) until the simulation ends.
