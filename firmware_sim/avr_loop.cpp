@@ -85,9 +85,15 @@ struct FirmwareSim::Impl {
   bool feeding = false;
   bool held = false;  // reply_at_trigger: bytes wait for the next trigger
   double next_byte_at = 0.0;        // cycles (fractional: a byte is 2777.8 cycles at 57600 baud)
-  long host_lines = 0;
+  long host_lines = 0, lines_before_reply = 0;
   bool awaiting_reply = false;
 
+  ~Impl() {
+    if (avr) {
+      avr_terminate(avr);
+      std::free(avr);  // avr_make_mcu_by_name's allocation (avr_terminate frees what it holds)
+    }
+  }
   double now() const { return static_cast<double>(avr->cycle) / kFcpu; }
   double byte_cycles() const { return 10.0 * kFcpu / o.host_baud; }
 
@@ -106,22 +112,28 @@ struct FirmwareSim::Impl {
 };
 
 void FirmwareSim::Impl::load() {
-  elf_firmware_t fw{};
+  // elf_read_firmware's buffers, freed however load() ends (avr_load_firmware copies them).
+  struct Firmware {
+    elf_firmware_t fw{};
+    ~Firmware() {
+      std::free(fw.flash);
+      std::free(fw.eeprom);
+      std::free(fw.fuse);
+      std::free(fw.lockbits);
+#if ELF_SYMBOLS
+      for (std::uint32_t i = 0; i < fw.symbolcount; ++i) std::free(fw.symbol[i]);
+      std::free(fw.symbol);
+#endif
+    }
+  } elf;
+  elf_firmware_t& fw = elf.fw;
   if (elf_read_firmware(o.elf.c_str(), &fw) != 0)
     throw ValidationError("--elf", "cannot read '" + o.elf + "' as an AVR ELF file");
   avr = avr_make_mcu_by_name("atmega328p");
   if (!avr) throw Error("simavr has no atmega328p");
   if (avr_init(avr) != 0) throw Error("simavr: avr_init failed");
   avr->frequency = static_cast<std::uint32_t>(kFcpu);
-  avr_load_firmware(avr, &fw);  // copies flash and EEPROM
-  std::free(fw.flash);
-  std::free(fw.eeprom);
-  std::free(fw.fuse);
-  std::free(fw.lockbits);
-#if ELF_SYMBOLS
-  for (std::uint32_t i = 0; i < fw.symbolcount; ++i) std::free(fw.symbol[i]);
-  std::free(fw.symbol);
-#endif
+  avr_load_firmware(avr, &fw);
   // No real-time pacing: a sleeping chip jumps to its next event (simavr would usleep), and no
   // usleep when the firmware polls UCSR0A, nor console echo of the UART.
   avr->sleep = [](avr_t*, avr_cycle_count_t) {};
@@ -258,8 +270,12 @@ void FirmwareSim::Impl::status_line_done() {
          static_cast<int>(d.status.flags)};
   }
   st.status.push_back(s);
+  // Lockstep waits for the line the host sends after reading this frame: take in what it sent
+  // before (a hello, a retry) first, so that such a line cannot stand in for the reply.
+  if (!poll_host(0)) end = "host disconnected";
   if (!port->write_all(out_line, 1000)) end = "host disconnected (" + port->error() + ")";
   out_line.clear();
+  lines_before_reply = host_lines;
   if (o.lockstep_timeout_ms > 0) awaiting_reply = true;
 }
 
@@ -349,18 +365,18 @@ FirmwareSim::FirmwareSim(SimOptions options) : impl_(std::make_unique<Impl>()) {
   if (!(s.o.us_per_rad > 0.0)) throw ValidationError("--us-per-rad", "must be > 0");
   if (!(s.o.reply_delay_ms >= 0.0)) throw ValidationError("--reply-delay", "must be >= 0");
   if (s.o.lockstep_timeout_ms < 0) throw ValidationError("--lockstep-timeout", "must be >= 0");
+  if (!std::isfinite(s.o.distance_origin)) throw ValidationError("--distance-origin", "must be finite");
+  if (s.o.corrupt_every < 0) throw ValidationError("--corrupt-every", "must be >= 0 (0: never)");
+  if (s.o.no_echo_after < 0) throw ValidationError("--no-echo-after", "must be >= 0 (0: never)");
+  if (!(s.o.max_sim_time >= 0.0)) throw ValidationError("--max-sim-time", "must be >= 0 (0: until the host leaves)");
+  if (s.o.connect_timeout_ms <= 0) throw ValidationError("--connect-timeout", "must be > 0");
   s.ep = robot::make_emulated_plant(s.o.plant);
   s.plant = std::make_unique<robot::ServoPlant>(s.ep.system, s.ep.x0, s.o.servo_limit, s.ep.servo_zero);
   s.load();
   s.wire();
 }
 
-FirmwareSim::~FirmwareSim() {
-  if (impl_->avr) {
-    avr_terminate(impl_->avr);
-    std::free(impl_->avr);
-  }
-}
+FirmwareSim::~FirmwareSim() = default;
 
 double FirmwareSim::hand_gait_rate(int direction) const {
   const auto sc = std::dynamic_pointer_cast<const ScooterSystem>(impl_->ep.system);
@@ -379,15 +395,14 @@ SimStats FirmwareSim::serve(robot::LineChannel& port, const std::atomic<bool>* s
     s.st.final_distance = s.plant->distance();
     return s.st;
   };
-  // Wait for the host to open the port (an Uno resets then): until the slave is opened, the
-  // master polls as hung up.
+  // Wait for the host's first bytes (its hello), as the emulator does: an Uno resets when its
+  // port opens, and starting with the hello in hand makes a lockstep run deterministic. Before
+  // the slave is opened, the master reads as closed.
   const auto give_up = Clock::now() + std::chrono::milliseconds(s.o.connect_timeout_ms);
-  for (;;) {
+  while (s.host_lines == 0 && s.host_buf.empty()) {
     if (stopped()) return done("stopped", Clock::now());
     if (Clock::now() > give_up) return done("no host connected", Clock::now());
-    pollfd pfd{port.fd(), POLLIN, 0};
-    if (::poll(&pfd, 1, 100) >= 0 && !(pfd.revents & POLLHUP)) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!s.poll_host(100)) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const auto t0 = Clock::now();
   avr_cycle_count_t next_poll = 0;
@@ -402,7 +417,7 @@ SimStats FirmwareSim::serve(robot::LineChannel& port, const std::atomic<bool>* s
     if (s.awaiting_reply) {
       // Lockstep: simulated time stands still until the host has answered (one line), or gives up.
       const auto until = Clock::now() + std::chrono::milliseconds(s.o.lockstep_timeout_ms);
-      const long lines = s.host_lines;
+      const long lines = s.lines_before_reply;
       while (s.host_lines == lines && Clock::now() < until) {
         const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now()).count();
         if (!s.poll_host(static_cast<int>(std::max<long long>(1, left)))) return done("host disconnected", t0);

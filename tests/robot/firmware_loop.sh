@@ -86,6 +86,14 @@ case $CASE in
     intact=$(sed -n 's/.*applied by the firmware .*: \([0-9]*\) intact.*/\1/p' "$DIR/sim")
     [ $((commands - bad_commands - intact)) -le 1 ] || fail "$intact of $((commands - bad_commands)) intact commands applied"
     echo "corrupt: $bad_frames status frames and $bad_commands commands corrupted; host counted $corrupt, firmware applied none" ;;
+  deterministic)  # lockstep: two runs, the same hits bit for bit
+    for run in 1 2; do
+      start_sim
+      run_host --direction +1 --max-hits 60 --post-hits 10 --eval-hits 10 --trace "$DIR/trace$run.csv"
+      [ "$RC" = 0 ] || fail "run $run: exit status $RC"
+    done
+    [ "$(wc -l <"$DIR/trace1.csv")" -gt 60 ] || fail "no trace"
+    cmp -s "$DIR/trace1.csv" "$DIR/trace2.csv" || fail "two lockstep runs differ: $(diff "$DIR/trace1.csv" "$DIR/trace2.csv" | head -3)" ;;
   *) fail "unknown case" ;;
 esac
 echo "PASS ($CASE)"

@@ -29,11 +29,14 @@ SimOptions options() {
   return o;
 }
 
+std::string command(std::uint32_t seq, std::int32_t r1, std::int32_t r2) { return encode(CommandFrame{seq, 0, r1, r2}); }
+
 // The firmware on a thread until max_sim_time; the test talks to it through `host`.
 class Chip {
  public:
   explicit Chip(SimOptions o) : pty_(open_pty()), sim_(std::move(o)) {
-    host = open_serial(pty_.slave_path, 57600);  // first: the chip starts when the port is open
+    host = open_serial(pty_.slave_path, 57600);
+    host.write_all(command(0, 0, 0), 500);  // the hello (a stop), as the host sends: the chip starts
     thread_ = std::thread([this] {
       stats_ = sim_.serve(pty_.master, &stop_);
       finished_ = true;
@@ -65,7 +68,6 @@ class Chip {
   std::thread thread_;
 };
 
-std::string command(std::uint32_t seq, std::int32_t r1, std::int32_t r2) { return encode(CommandFrame{seq, 0, r1, r2}); }
 
 // The pulse width (us) the firmware writes for a target of `mrad`: its integer arithmetic, then
 // OCR1x = 2 us, and a pulse of OCR1x + 1 timer ticks of 0.5 us.
@@ -82,8 +84,9 @@ TEST(FirmwareInTheLoop, WatchdogStopsTheServos) {
   });
   const SimStats& st = chip.finish();
   ASSERT_TRUE(sent);
-  ASSERT_EQ(st.deliveries.size(), 1u);
-  const double t_cmd = st.deliveries[0].t_done;
+  ASSERT_EQ(st.deliveries.size(), 2u);  // the hello, the command
+  ASSERT_EQ(st.deliveries[1].seq, 1);
+  const double t_cmd = st.deliveries[1].t_done;
   // 50 Hz servo pulses on both pins, the whole time.
   EXPECT_NEAR(st.pulse_count[0] / st.sim_time, 50.0, 1.0);
   EXPECT_EQ(st.pulse_count[0], st.pulse_count[1]);
@@ -129,15 +132,15 @@ TEST(FirmwareInTheLoop, DistanceFromTheEchoAndNoEchoSetsFlagBit0) {
   }
 }
 
-// The line saturated with back-to-back command frames (30 bytes each at 57600 baud, one per
-// 5.2 ms): each status frame's cmd must be the last frame that reached the chip before the
+// The line saturated with back-to-back command frames (16-18 bytes each at 57600 baud, one per
+// 3 ms): each status frame's cmd must be the last frame that reached the chip before the
 // trigger pulse (the firmware reads the line at the start of its period, then blocks in pulseIn).
 struct Flood {
   long checked = 0, wrong = 0;
 };
 Flood flood(SimOptions o, std::uint32_t frames) {
   o.lockstep_timeout_ms = 0;
-  o.max_sim_time = 0.1 + frames * 30 * 10.0 / 57600.0 + 0.2;
+  o.max_sim_time = 0.1 + frames * 18 * 10.0 / 57600.0 + 0.3;
   Chip chip(o);
   bool sent = false;
   chip.talk([&](const StatusFrame&) {
@@ -170,7 +173,7 @@ TEST(FirmwareInTheLoop, BackToBackFramesAtTheChipsBaudRate) {
   // The chip's UART at 57142.9 baud (U2X0, UBRR0 = 34), the host's at 57600: -0.79 %, and the
   // line model (each bit sampled in its middle at the receiver's rate) decodes every byte.
   SimOptions o = options();
-  Flood f = flood(o, 300);
+  Flood f = flood(o, 600);
   EXPECT_GE(f.checked, 15);
   EXPECT_EQ(f.wrong, 0) << "frames lost or garbled with the echo of 1 m (pulseIn blocks 6 ms: 36 bytes < 63)";
 }
