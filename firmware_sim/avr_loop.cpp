@@ -146,7 +146,8 @@ void FirmwareSim::Impl::load() {
 void FirmwareSim::Impl::wire() {
   auto* self = this;
   for (avr_io_t* io = avr->io_port; io; io = io->next)
-    if (std::strcmp(io->kind, "uart") == 0 && reinterpret_cast<avr_uart_t*>(io)->name == '0') uart = reinterpret_cast<avr_uart_t*>(io);
+    if (std::strcmp(io->kind, "uart") == 0 && reinterpret_cast<avr_uart_t*>(io)->name == '0')
+      uart = reinterpret_cast<avr_uart_t*>(io);  // avr_uart_t begins with its avr_io_t
   if (!uart) throw Error("simavr: the atmega328p has no UART0");
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF),
                           [](avr_irq_t*, std::uint32_t, void* p) { static_cast<Impl*>(p)->xoff = true; }, self);
@@ -154,7 +155,9 @@ void FirmwareSim::Impl::wire() {
                           [](avr_irq_t*, std::uint32_t, void* p) { static_cast<Impl*>(p)->xoff = false; }, self);
   uart_in = avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT),
-                          [](avr_irq_t*, std::uint32_t v, void* p) { static_cast<Impl*>(p)->on_uart_out(static_cast<std::uint8_t>(v)); },
+                          [](avr_irq_t*, std::uint32_t v, void* p) {
+                            static_cast<Impl*>(p)->on_uart_out(static_cast<std::uint8_t>(v));
+                          },
                           self);
   // Pins 9 and 10 = PB1, PB2 (OC1A, OC1B); trigger pin 7 = PD7; echo pin 8 = PB0.
   avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('B'), 1),
@@ -182,7 +185,8 @@ void FirmwareSim::Impl::on_servo_pin(int j, std::uint32_t level) {
   const auto J = static_cast<std::size_t>(j);
   if (level & 1) {
     rise[J] = avr->cycle;
-    const int ocr = j == 0 ? avr->data[kOCR1AL] | (avr->data[kOCR1AL + 1] << 8) : avr->data[kOCR1BL] | (avr->data[kOCR1BL + 1] << 8);
+    const int lo = j == 0 ? kOCR1AL : kOCR1BL;
+    const int ocr = avr->data[lo] | (avr->data[lo + 1] << 8);
     static constexpr int kPrescale[8] = {0, 1, 8, 64, 256, 1024, 0, 0};
     latched[J] = (ocr + 1) * kPrescale[avr->data[kTCCR1B] & 7] * 1e6 / kFcpu;
     return;
@@ -252,8 +256,10 @@ void FirmwareSim::Impl::on_uart_out(std::uint8_t b) {
   bool fe = false;
   const std::uint8_t got = resample_byte(b, st.chip_baud, o.host_baud, fe);
   if (got != b || fe) ++st.line_errors;
-  out_line.push_back(static_cast<char>(got));
-  if (got == '\n') status_line_done();
+  // A framing error reaches a host in raw mode (no IGNPAR, no PARMRK) as a NUL byte (termios(3)).
+  const char c = fe ? '\0' : static_cast<char>(got);
+  out_line.push_back(c);
+  if (b == '\n') status_line_done();  // the chip's frame ends here, whatever the host makes of it
 }
 
 void FirmwareSim::Impl::status_line_done() {
@@ -363,6 +369,7 @@ FirmwareSim::FirmwareSim(SimOptions options) : impl_(std::make_unique<Impl>()) {
   if (!(s.o.host_baud >= 300.0)) throw ValidationError("--host-baud", "must be >= 300");
   if (!(s.o.servo_speed > 0.0)) throw ValidationError("--servo-speed", "must be > 0");
   if (!(s.o.us_per_rad > 0.0)) throw ValidationError("--us-per-rad", "must be > 0");
+  if (!(s.o.us_centre > 400.0 && s.o.us_centre < 2600.0)) throw ValidationError("--us-centre", "must be in (400, 2600) us");
   if (!(s.o.reply_delay_ms >= 0.0)) throw ValidationError("--reply-delay", "must be >= 0");
   if (s.o.lockstep_timeout_ms < 0) throw ValidationError("--lockstep-timeout", "must be >= 0");
   if (!std::isfinite(s.o.distance_origin)) throw ValidationError("--distance-origin", "must be finite");
@@ -410,7 +417,8 @@ SimStats FirmwareSim::serve(robot::LineChannel& port, const std::atomic<bool>* s
     if (stopped()) return done("stopped", t0);
     for (int i = 0; i < 4096 && !s.awaiting_reply && s.end.empty(); ++i) {
       const int state = avr_run(s.avr);
-      if (state == cpu_Done || state == cpu_Crashed) return done("the firmware stopped (simavr state " + std::to_string(state) + ")", t0);
+      if (state == cpu_Done || state == cpu_Crashed)
+        return done("the firmware stopped (simavr state " + std::to_string(state) + ")", t0);
     }
     if (!s.end.empty()) return done(s.end, t0);
     if (s.o.max_sim_time > 0 && s.now() >= s.o.max_sim_time) return done("max simulated time", t0);

@@ -25,6 +25,8 @@ void add_options(CLI::App& app, fs::SimOptions& o, std::string& link) {
   app.add_option("--plant", o.plant, "The simulated robot (robot-emulator's --plant)")->capture_default_str();
   app.add_option("--distance-origin", o.distance_origin, "Metres from the sensor to the wall at the start")->capture_default_str();
   app.add_option("--servo-speed", o.servo_speed, "rad/s: the fastest a servo follows its pulse")->capture_default_str();
+  app.add_option("--us-centre", o.us_centre, "The servos' pulse width at their centre [us]")->capture_default_str();
+  app.add_option("--us-per-rad", o.us_per_rad, "The servos' pulse width per radian [us]")->capture_default_str();
   app.add_option("--host-baud", o.host_baud, "The host UART's real baud rate (the line model)")->capture_default_str();
   app.add_option("--reply-delay", o.reply_delay_ms, "ms of simulated time from a status frame to the host's reply")
       ->capture_default_str();

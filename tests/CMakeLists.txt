@@ -130,7 +130,7 @@ if(HYBRIDLEARN_HAVE_FIRMWARE_SIM)
   # libsimavr's own allocations outlive avr_terminate: LeakSanitizer (the asan preset) skips them.
   set(simavr_lsan "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan_simavr.supp")
   gtest_discover_tests(hybridlearn_firmware_sim_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120 ENVIRONMENT ${simavr_lsan})
-  foreach(case learn_forward learn_backward corrupt deterministic)
+  foreach(case learn_forward learn_backward corrupt deterministic baud_mismatch)
     add_test(NAME firmware.${case} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/robot/firmware_loop.sh ${HL}
              $<TARGET_FILE:hybridlearn_firmware_sim_cli> ${case} ${CMAKE_CURRENT_BINARY_DIR})
     set_tests_properties(firmware.${case} PROPERTIES TIMEOUT 600 PASS_REGULAR_EXPRESSION "PASS \\(${case}\\)"

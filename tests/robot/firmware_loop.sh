@@ -86,6 +86,13 @@ case $CASE in
     intact=$(sed -n 's/.*applied by the firmware .*: \([0-9]*\) intact.*/\1/p' "$DIR/sim")
     [ $((commands - bad_commands - intact)) -le 1 ] || fail "$intact of $((commands - bad_commands)) intact commands applied"
     echo "corrupt: $bad_frames status frames and $bad_commands commands corrupted; host counted $corrupt, firmware applied none" ;;
+  baud_mismatch)  # the host's UART 5.5 % slow against the chip's 57143 baud: every stop bit lost
+    start_sim --host-baud 54000
+    run_host --direction +1 --max-hits 30 --max-errors 10
+    [ "$RC" = 3 ] || fail "exit status $RC, expected 3"
+    grep -q "error: robot: no status frame .* within 3 s\|corrupt frames in a row .*wrong --baud?" "$DIR/out" ||
+      fail "no diagnosis of the wrong baud rate"
+    grep -Eq " [1-9][0-9]* line errors" "$DIR/sim" || fail "the line model saw no errors" ;;
   deterministic)  # lockstep: two runs, the same hits bit for bit
     for run in 1 2; do
       start_sim
