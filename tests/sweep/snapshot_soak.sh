@@ -6,6 +6,8 @@
 set -euo pipefail
 hl=$1 cfg=$2 work=$3
 rm -rf "$work" && mkdir -p "$work"
+# Any failing command: say where, and what the sweeps said (a flake must leave its reason).
+trap 'echo "soak: failed at line $LINENO in cycle ${cycles:-0} (dir ${d:-?})"; tail -5 "$work/stderr.log" 2>/dev/null' ERR
 "$hl" sweep "$cfg" --out "$work/full" --quiet --threads 2 > /dev/null
 RANDOM=29
 cycles=0 passes=0 kills=0 terms=0
