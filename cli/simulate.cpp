@@ -3,8 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <memory>
-#include <numbers>
 #include <sstream>
 
 #include "hybridlearn/core/error.hpp"

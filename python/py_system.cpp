@@ -234,8 +234,8 @@ LearningProblem problem_from_dict(const py::handle& h, std::shared_ptr<const Hyb
   p.boundaries.offset_max = d.contains("offset_max") ? vector_of(d["offset_max"], eta, "problem['offset_max']") : p.boundaries.offsets;
   p.initial_state = d.contains("initial_state") ? vector_of(d["initial_state"], s.n_state(), "problem['initial_state']")
                                                 : Eigen::VectorXd(Eigen::VectorXd::Zero(s.n_state()));
-  p.params = d.contains("params") ? vector_of(d["params"], s.n_params(), "problem['params']") : Eigen::VectorXd(s.n_params());
   if (!d.contains("params") && s.n_params() > 0) throw py::value_error("problem: no 'params' (the system has n_params > 0)");
+  p.params = d.contains("params") ? vector_of(d["params"], s.n_params(), "problem['params']") : Eigen::VectorXd(0);
   p.system = std::move(system);
   return p;
 }

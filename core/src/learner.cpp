@@ -711,8 +711,10 @@ void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace,
     if (!due.empty()) evaluate_checkpoints(batch, due, integrator);
     for (int l : due) batch.checkpoint_due[static_cast<std::size_t>(l)] = 0;
     if (control && learner.pausing()) {
-      control->save(batch);
-      ++control->saves;
+      if (control->save) {
+        control->save(batch);
+        ++control->saves;
+      }
       learner.saved();
       if (control->now && control->now->load()) {
         control->stopped = true;

@@ -107,16 +107,17 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     }
     TrainControl control;
     long restored_hits = 0;  // hits learned before the snapshot this chunk resumed from
+    const bool controlled = opt.save || opt.snapshot_now;
     if (opt.save) {
       control.save = [&](const LearnerBatch& b) { opt.save(lo, hi, b); };
       control.interval_s = opt.snapshot_interval_s;
-      control.now = opt.snapshot_now;
-      control.resumed = opt.restore && opt.restore(lo, hi, batch);
-      if (control.resumed)
-        for (int l = 0; l < batch.lanes(); ++l) restored_hits += batch.hits[static_cast<std::size_t>(l)];
     }
+    control.now = opt.snapshot_now;
+    control.resumed = opt.restore && opt.restore(lo, hi, batch);
+    if (control.resumed)
+      for (int l = 0; l < batch.lanes(); ++l) restored_hits += batch.hits[static_cast<std::size_t>(l)];
     const auto t0 = std::chrono::steady_clock::now();
-    train(batch, *integ, sink, opt.save ? &control : nullptr);
+    train(batch, *integ, sink, controlled ? &control : nullptr);
     if (control.stopped) return;  // saved mid-run: its learners resume from the snapshot
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     long h = -restored_hits;

@@ -166,13 +166,8 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       po.save = [&o, learners_of](int lo, int hi, const LearnerBatch& b) { o.snapshots->save(learners_of(lo, hi), b); };
       po.restore = [&o, learners_of](int lo, int hi, LearnerBatch& b) { return o.snapshots->restore(learners_of(lo, hi), b); };
       po.snapshot_interval_s = o.snapshot_interval_s;
-      po.snapshot_now = o.snapshot_now;
-    } else if (o.snapshot_now) {
-      // No store: snapshot_now still stops the running batches at their next standstill (a
-      // caller's Ctrl-C); their learners are simply not reported.
-      po.save = [](int, int, const LearnerBatch&) {};
-      po.snapshot_now = o.snapshot_now;
     }
+    po.snapshot_now = o.snapshot_now;  // without a store it only stops the running batches
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
     for (std::size_t j = 0; j < idx.size(); ++j)
       if (const std::string path = trace_path_of(c, o, idx[j]); !path.empty())

@@ -42,7 +42,7 @@ class TraceSink {
 // loaded from what it wrote continues exactly where this one did (train with resumed = true),
 // because pausing is invisible to the learners (as at a checkpoint).
 struct TrainControl {
-  std::function<void(const LearnerBatch&)> save;
+  std::function<void(const LearnerBatch&)> save;  // null: `now` only stops, nothing is written
   double interval_s = 0.0;                 // save every this many seconds of wall time (0: only on `now`)
   const std::atomic<bool>* now = nullptr;  // once set: save at the next standstill, then stop
   bool resumed = false;                    // the batch was loaded from a snapshot: do not start it again

@@ -45,7 +45,8 @@ struct ParallelOptions {
   // In-flight snapshots (learner.hpp TrainControl), for each chunk of learners [lo, hi): `restore`
   // may load a saved batch into the freshly built one and return true (it then continues from
   // there); `save` writes a standing batch, every snapshot_interval_s and once snapshot_now is
-  // set, after which running chunks stop (their learners stay unfinished). Null: no snapshots.
+  // set, after which running chunks stop (their learners stay unfinished). Null: no snapshots;
+  // snapshot_now then still stops the running chunks at their next standstill (Python's Ctrl-C).
   std::function<bool(int lo, int hi, LearnerBatch& batch)> restore;
   std::function<void(int lo, int hi, const LearnerBatch& batch)> save;
   double snapshot_interval_s = 0.0;
