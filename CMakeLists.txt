@@ -72,6 +72,7 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/learner_params.cpp
   core/src/polytope.cpp
   core/src/problem.cpp
+  core/src/result.cpp
   core/src/schema.cpp
   core/src/simd_target.cpp
   core/src/simulator.cpp

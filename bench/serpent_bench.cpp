@@ -142,7 +142,7 @@ void BM_Serpent15LearnerToLimitCycle(benchmark::State& st) {
     const auto res = hl::train_parallel(src, backend(which), o);
     for (const auto& r : res) {
       done += r.learning_hits;
-      converged += r.converged;
+      converged += r.periodic;
     }
   }
   st.SetItemsProcessed(done);

@@ -132,7 +132,7 @@ void run_train(benchmark::State& st, const hl::SweepConfig& c, int threads) {
     const auto t0 = std::chrono::steady_clock::now();
     hl::run_learners(c, all, ro, [&](int, const std::string& row, const hl::LaneResult& r) {
       benchmark::DoNotOptimize(row.data());
-      w.add(r.learning_hits, r.rhs_evals, r.failed, pt.params, lane_bytes);
+      w.add(r.learning_hits, r.rhs_evals, r.failed(), pt.params, lane_bytes);
     });
     w.wall_s += seconds_since(t0);
   }

@@ -10,6 +10,8 @@
 
 #include "hybridlearn/core/error.hpp"
 #include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/sweep/config.hpp"
+#include "hybridlearn/sweep/results.hpp"
 #include "mpi_sweep.hpp"
 #include "robot.hpp"
 #include "robot_emulator.hpp"
@@ -53,9 +55,10 @@ int main(int argc, char** argv) {
   auto* search = app.add_subcommand("search", "Search the learner's policy class directly (tables and offsets) for the "
                                               "ceiling its controllers allow, per trial of the same flags as train");
   hl::cli::add_search_options(*search, sco);
-  auto* help = app.add_subcommand("help", "Reference: `hybridlearn help keys` prints every key with its type, default and range");
+  auto* help = app.add_subcommand("help", "Reference: `hybridlearn help keys` prints every key with its type, default and "
+                                          "range; `hybridlearn help columns` every column of results.csv");
   std::string topic;
-  help->add_option("topic", topic, "keys")->required()->check(CLI::IsMember({"keys"}));
+  help->add_option("topic", topic, "keys or columns")->required()->check(CLI::IsMember({"keys", "columns"}));
   hl::cli::SimulateOptions so;
   auto* sim = app.add_subcommand("simulate", "Replay a controller sequence on a system and print the state at each boundary hit");
   hl::cli::add_simulate_options(*sim, so);
@@ -81,7 +84,7 @@ int main(int argc, char** argv) {
     hl::active_simd_target();  // a bad HYBRIDLEARN_SIMD fails here, before any work
     if (*train) return hl::cli::run_train(o);
     if (*search) return hl::cli::run_search(sco);
-    if (*help) return std::printf("%s", hl::keys_markdown().c_str()) < 0 ? 1 : 0;
+    if (*help) return std::printf("%s", (topic == "keys" ? hl::keys_markdown() : hl::results_markdown()).c_str()) < 0;
     if (*sim) return hl::cli::run_simulate(so);
     if (*sweep) return hl::cli::run_sweep_command(swo);
     if (*merge) return hl::cli::run_merge_command(mo);

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "hybridlearn/core/error.hpp"
+#include "hybridlearn/sweep/results.hpp"
 
 #ifdef HYBRIDLEARN_HAVE_MPI
 #include <mpi.h>
@@ -104,11 +105,8 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
       ro.threads = o.threads;
       ro.batch = batch;
       ro.trace_dir = dir + "/traces";
-      run_learners(config, idx, ro, [](int i, const std::string& row, const LaneResult& r) {
-                     const std::string msg = std::to_string(i) + " " + (r.failed ? "1" : "0") + " " +
-                                             (r.converged ? "1" : "0") + " " + std::to_string(r.learning_hits) +
-                                             "\n" + row;
-                     send_string(msg, 0, kResult);
+      run_learners(config, idx, ro, [](int i, const std::string& row, const LaneResult&) {
+                     send_string(std::to_string(i) + "\n" + row, 0, kResult);
                    });
     }
     return 0;
@@ -135,15 +133,14 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
     if (st.MPI_TAG == kResult) {
       const std::string msg = recv_string(st);
       const auto nl = msg.find('\n');
-      int i = 0, failed = 0, converged = 0;
-      long hits = 0;
-      if (nl == std::string::npos || std::sscanf(msg.c_str(), "%d %d %d %ld", &i, &failed, &converged, &hits) != 4)
+      int i = 0;
+      if (nl == std::string::npos || std::sscanf(msg.c_str(), "%d", &i) != 1)
         throw Error("MPI: malformed result message from rank " + std::to_string(st.MPI_SOURCE));
-      LaneResult r;
-      r.failed = failed != 0;
-      r.converged = converged != 0;
-      r.learning_hits = hits;
-      w.add(i, msg.substr(nl + 1), r);
+      const std::string row = msg.substr(nl + 1);
+      // The row itself carries the result (core/result.hpp): no second encoding to keep in step.
+      const LaneResult r = parse_result_row(split_csv_line(row.substr(0, row.size() - 1)), config.coord_names.size(),
+                                            config.wall_time);
+      w.add(i, row, r);
       ++ran;
       w.flush_if_due();
       if (o.progress)

@@ -146,11 +146,11 @@ int run_robot(RobotOptions o) {
   save();
   const LaneResult& r = batch.results[0];
   link_summary();
-  if (r.failed) {
+  if (r.failed()) {
     std::printf("FAILED after %ld learning hits: %s\n", r.learning_hits, r.failure.c_str());
     return 1;
   }
-  if (r.converged) std::printf("learning: converged after %ld iterations; ", r.iterations);
+  if (r.periodic) std::printf("learning: converged after %ld iterations; ", r.periodic_iterations);
   else std::printf("learning: not converged within %ld hits; ", p.max_hits);
   std::printf("%ld learning hits (%ld explorations), robot time %.2f s\n", r.learning_hits, r.explore_hits, r.sim_time);
   std::printf("greedy rate %.4f m/s over %ld evaluation hits\n", r.greedy_rate, p.eval_hits);

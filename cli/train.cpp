@@ -42,7 +42,7 @@ struct Tally {
 // One trial's line after "trial i (seed s): ".
 std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::vector<ReferenceRate>& refs, bool cm_per_s,
                        Tally& t) {
-  std::string line = r.converged ? "converged after " + std::to_string(r.iterations) + " iterations"
+  std::string line = r.periodic ? "converged after " + std::to_string(r.periodic_iterations) + " iterations"
                                  : "not converged within " + std::to_string(p.max_hits) + " hits";
   line += r.steady ? ", steady from hit " + std::to_string(r.steady_iterations) : ", not steady";
   char buf[256];
@@ -105,7 +105,7 @@ void write_checkpoints(const std::string& path, const LearnerParams& p, const st
       out << who << (static_cast<long>(j) + 1) * p.checkpoint_hits << "," << buf << ",0\n";
     }
     std::snprintf(buf, sizeof buf, "%.17g", r.greedy_rate);
-    if (!r.failed) out << who << r.learning_hits << "," << buf << ",1\n";
+    if (!r.failed()) out << who << r.learning_hits << "," << buf << ",1\n";
   }
   out.close();
   if (!out) throw ValidationError("--checkpoints", "cannot write '" + path + "'");
@@ -202,12 +202,12 @@ int run_train(const TrainOptions& o) {
     t.steps += r.integrator_steps;
     t.rhs += r.rhs_evals;
     const auto seed = static_cast<unsigned long long>(r.seed);
-    if (r.failed) {
+    if (r.failed()) {
       ++t.failed;
       std::printf("trial %d (seed %llu): FAILED: %s\n", i + 1, seed, r.failure.c_str());
       continue;
     }
-    if (r.converged) t.iters.push_back(static_cast<double>(r.iterations));
+    if (r.periodic) t.iters.push_back(static_cast<double>(r.periodic_iterations));
     else ++t.not_conv;
     if (r.steady) t.steady_iters.push_back(static_cast<double>(r.steady_iterations));
     if (r.hits_to_target >= 0) t.target_hits.push_back(static_cast<double>(r.hits_to_target));

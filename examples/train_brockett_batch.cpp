@@ -27,7 +27,7 @@ int main() {
 
   double mean = 0;
   for (const hl::LaneResult& r : results) {
-    if (r.failed) {
+    if (r.failed()) {
       std::printf("learner with seed %llu failed: %s\n", static_cast<unsigned long long>(r.seed), r.failure.c_str());
       continue;
     }

@@ -7,6 +7,7 @@
 #include <limits>
 
 #include "hybridlearn/core/learner_params.hpp"
+#include "hybridlearn/core/result.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/systems/registry.hpp"
@@ -73,26 +74,52 @@ hl::Settings settings_of(const std::string& system, const py::dict& keys) {
   return s;
 }
 
+namespace {
+// A column's numpy type: from its kind in the result list (core/result.hpp), the identity
+// columns as integers, the grid's coordinates as text. Empty cells are NaN, never a number.
+const char* dtype_of(const std::string& column) {
+  if (column == "learner" || column == "point" || column == "trial") return "i8";
+  for (const hl::ResultField& f : hl::result_fields()) {
+    if (column != f.name) continue;
+    switch (f.kind) {
+      case hl::ResultKind::seed: return "u8";
+      case hl::ResultKind::flag:
+      case hl::ResultKind::count: return "i8";
+      case hl::ResultKind::hits:
+      case hl::ResultKind::real:
+      case hl::ResultKind::rate:
+      case hl::ResultKind::pct: return "f8";
+      default: return "O";
+    }
+  }
+  return "O";
+}
+}  // namespace
+
+std::vector<std::string> nullable_count_columns() {
+  std::vector<std::string> out;
+  for (const hl::ResultField& f : hl::result_fields())
+    if (f.kind == hl::ResultKind::hits && f.column != hl::ResultColumn::never) out.push_back(f.name);
+  return out;
+}
+
 py::object rows_to_array(const std::vector<std::string>& columns, const std::vector<std::string>& rows) {
-  static const std::vector<std::string> ints = {"learner", "point", "trial", "periodic", "periodic_iterations",
-                                                "learning_hits", "explore_hits", "integrator_steps", "rhs_evals",
-                                                "corner_fallbacks", "steady", "steady_iterations", "hits_to_target"};
-  static const std::vector<std::string> reals = {"greedy_rate", "pct_reference", "pct_bound", "sim_time", "wall_s"};
-  auto is = [](const std::vector<std::string>& v, const std::string& c) { return std::find(v.begin(), v.end(), c) != v.end(); };
   py::module_ np = py::module_::import("numpy");
   py::list dtype, records;
-  for (const auto& c : columns)
-    dtype.append(py::make_tuple(c, c == "seed" ? "u8" : is(ints, c) ? "i8" : is(reals, c) ? "f8" : "O"));
+  std::vector<std::string> types;
+  for (const auto& c : columns) {
+    types.emplace_back(dtype_of(c));
+    dtype.append(py::make_tuple(c, types.back()));
+  }
   for (const auto& row : rows) {
     std::string line = row;
     if (!line.empty() && line.back() == '\n') line.pop_back();
     const std::vector<std::string> f = hl::split_csv_line(line);
     py::list rec;
     for (std::size_t j = 0; j < columns.size(); ++j) {
-      const std::string& c = columns[j];
-      if (c == "seed") rec.append(py::int_(std::stoull(f[j])));
-      else if (is(ints, c)) rec.append(f[j].empty() ? -1LL : std::stoll(f[j]));
-      else if (is(reals, c)) rec.append(f[j].empty() ? std::numeric_limits<double>::quiet_NaN() : std::stod(f[j]));
+      if (types[j] == "u8") rec.append(py::int_(std::stoull(f[j])));
+      else if (types[j] == "i8") rec.append(std::stoll(f[j]));
+      else if (types[j] == "f8") rec.append(f[j].empty() ? std::numeric_limits<double>::quiet_NaN() : std::stod(f[j]));
       else rec.append(py::str(f[j]));
     }
     records.append(py::tuple(rec));

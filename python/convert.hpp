@@ -18,9 +18,12 @@ KeyValue key_value(const KeySpec& spec, const pybind11::handle& v);
 // keyword -> "section.key": the system's keys, then the learner's, then the integrator's
 // (`integrator` itself is integrator.name). ValueError naming an unknown key.
 Settings settings_of(const std::string& system, const pybind11::dict& keys);
-// The rows of results.csv (header `columns`) as a numpy structured array: counts int64 (-1 where
-// the file has an empty cell), rates and times float64 (NaN), seeds uint64, text as Python str.
+// The rows of results.csv (header `columns`) as a numpy structured array, typed by the result
+// list (core/result.hpp): flags and counts int64, hit counts that may be absent
+// (periodic_iterations, ...) and rates float64 with NaN for an empty cell, seeds uint64, text str.
 pybind11::object rows_to_array(const std::vector<std::string>& columns, const std::vector<std::string>& rows);
+// Those hit-count columns: a DataFrame holds them as pandas' nullable Int64 (<NA> where empty).
+std::vector<std::string> nullable_count_columns();
 // A Python dict as a TOML table (tables, arrays, strings, numbers, booleans).
 toml::table to_toml(const pybind11::dict& d);
 

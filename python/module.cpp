@@ -43,7 +43,9 @@ namespace {
 
 py::object finish(py::object array, bool frame) {
   if (!frame) return array;
-  return py::module_::import("pandas").attr("DataFrame")(array);
+  py::object df = py::module_::import("pandas").attr("DataFrame")(array);
+  for (const std::string& c : hp::nullable_count_columns()) df[py::str(c)] = df[py::str(c)].attr("astype")("Int64");
+  return df;
 }
 
 // Ctrl-C arrived: raise hybridlearn.Interrupted (a KeyboardInterrupt) carrying what finished.

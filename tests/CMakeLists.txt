@@ -29,6 +29,7 @@ add_executable(hybridlearn_tests
   sweep/results_test.cpp
   sweep/runner_test.cpp
   core/batch_io_test.cpp
+  core/result_test.cpp
   core/lane_faults_test.cpp
   robot/protocol_test.cpp
   robot/robot_plant_test.cpp
@@ -173,6 +174,9 @@ set_tests_properties(cli.train_is_sweep PROPERTIES PASS_REGULAR_EXPRESSION "trai
 # The key tables in docs/sweeps.md are `hybridlearn help keys`, word for word.
 add_test(NAME docs.keys COMMAND bash -c "diff <('${HL}' help keys) <(sed -n '/<!-- keys:begin/,/<!-- keys:end/{//!p}' '${PROJECT_SOURCE_DIR}/docs/sweeps.md') && echo 'docs agree with the schema'")
 set_tests_properties(docs.keys PROPERTIES PASS_REGULAR_EXPRESSION "docs agree with the schema")
+# ... and its results table is `hybridlearn help columns` (the result list, core/result.hpp).
+add_test(NAME docs.columns COMMAND bash -c "diff <('${HL}' help columns) <(sed -n '/<!-- columns:begin/,/<!-- columns:end/{//!p}' '${PROJECT_SOURCE_DIR}/docs/sweeps.md') && echo 'docs agree with the result list'")
+set_tests_properties(docs.columns PROPERTIES PASS_REGULAR_EXPRESSION "docs agree with the result list")
 # No flag value silently means "the default"; a mode a subcommand cannot run is refused by name;
 # a key of another system is refused by name.
 cli_fails(max_hits_zero "--max-hits: must be >= 1, got 0" train --max-hits 0)

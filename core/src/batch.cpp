@@ -231,8 +231,8 @@ int LearnerBatch::active_count() const noexcept {
 void LearnerBatch::fill_result(int lane) {
   const auto L = static_cast<std::size_t>(lane);
   LaneResult& r = results[L];
-  r.converged = converged_at[L] >= 0;
-  r.iterations = converged_at[L];
+  r.periodic = converged_at[L] >= 0;
+  r.periodic_iterations = converged_at[L];
   r.learning_hits = hits[L];
   r.explore_hits = explore_hits[L];
   r.sim_time = t[L];
@@ -250,7 +250,7 @@ void LearnerBatch::fill_result(int lane) {
 void LearnerBatch::fail_lane(int lane, std::string reason) {
   fill_result(lane);
   auto& r = results[static_cast<std::size_t>(lane)];
-  r.failed = true;
+  r.status = LearnerStatus::failed;
   r.failure = std::move(reason);
   phase[static_cast<std::size_t>(lane)] = LanePhase::failed;
 }

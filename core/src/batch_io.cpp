@@ -37,15 +37,17 @@ std::vector<Section> sections(const LearnerBatch& b) {
   return out;
 }
 
-// A result slot's saved fields, for the writer and the reader alike (LaneResult's order).
+// A result slot's saved fields, for the writer and the reader alike, in their save slots' order
+// (core/result.hpp: the record's historic order, whatever the list's).
 template <class IO>
 void result_fields(IO& io, LaneResult& r) {
-  io.field(r.seed), io.field(r.converged), io.field(r.iterations), io.field(r.learning_hits);
-  io.field(r.explore_hits), io.field(r.greedy_rate), io.field(r.sim_time), io.field(r.integrator_steps);
-  io.field(r.rhs_evals), io.field(r.corner_fallbacks), io.field(r.tune_trials), io.field(r.tune_accepted);
-  io.field(r.tune_rate), io.field(r.tune_start), io.field(r.steady), io.field(r.steady_iterations);
-  io.field(r.checkpoint_rates), io.field(r.hits_to_target);
-  io.field(r.failed), io.field(r.failure);
+  std::vector<std::function<void()>> by_slot;
+  r.for_each_field([&](const char*, auto& v, ResultKind, ResultColumn, int save) {
+    if (save < 0) return;
+    if (by_slot.size() <= static_cast<std::size_t>(save)) by_slot.resize(static_cast<std::size_t>(save) + 1);
+    by_slot[static_cast<std::size_t>(save)] = [&io, &v] { io.field(v); };
+  });
+  for (auto& f : by_slot) f();
 }
 
 std::vector<std::int32_t> shape_words(const LearnerBatch& b) {
@@ -71,6 +73,7 @@ class Writer {
   }
   void field(long v) { pod<std::int64_t>(v); }
   void field(bool v) { pod<std::uint8_t>(v ? 1 : 0); }
+  void field(LearnerStatus v) { pod<std::uint8_t>(v == LearnerStatus::failed ? 1 : 0); }
   template <class T>
   void field(T v) { pod(v); }
 
@@ -108,6 +111,7 @@ class Reader {
   }
   void field(long& v) { v = static_cast<long>(pod<std::int64_t>("a result")); }
   void field(bool& v) { v = pod<std::uint8_t>("a result") != 0; }
+  void field(LearnerStatus& v) { v = pod<std::uint8_t>("a result") != 0 ? LearnerStatus::failed : LearnerStatus::ok; }
   template <class T>
   void field(T& v) { v = pod<T>("a result"); }
 

@@ -681,7 +681,7 @@ void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIn
   integrator.run(copy, evaluator);
   for (int c = 0; c < copy.lanes(); ++c) {
     const LaneResult& r = copy.results[static_cast<std::size_t>(c)];
-    const double rate = r.failed ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
+    const double rate = r.failed() ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
     const int l = lanes[static_cast<std::size_t>(c)];
     b.results[static_cast<std::size_t>(l)].checkpoint_rates.push_back(rate);
     target_run(b, l, rate);

@@ -158,7 +158,7 @@ std::vector<double> evaluate_policies(const LearningProblem& problem, const Lear
     long h = 0;
     for (int l = 0; l < hi - lo; ++l) {
       const LaneResult& r = b.results[static_cast<std::size_t>(l)];
-      if (!r.failed) rates[static_cast<std::size_t>(lo + l)] = r.greedy_rate;
+      if (!r.failed()) rates[static_cast<std::size_t>(lo + l)] = r.greedy_rate;
       h += b.eval_hits[static_cast<std::size_t>(l)];
     }
     total += h;

@@ -125,7 +125,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
       LaneResult& r = results[static_cast<std::size_t>(i)];
       r = std::move(batch.results[static_cast<std::size_t>(i - lo)]);
       r.finished = true;
-      r.wall_time = wall;
+      r.wall_s = wall;
       h += r.learning_hits;
     }
     if (opt.progress || opt.on_chunk) {

@@ -132,15 +132,15 @@ int main() {
   double mean = 0;
   for (std::size_t i = 0; i < results.size(); ++i) {
     const hl::LaneResult& r = results[i];
-    if (r.failed) {
+    if (r.failed()) {
       std::printf("learner %2zu: failed: %s\n", i, r.failure.c_str());
       continue;
     }
     std::printf("learner %2zu: %s after %5ld iterations, greedy rate %.4f (%.0f %% of the bound)\n", i,
-                r.converged ? "converged" : "NOT converged", r.iterations, r.greedy_rate,
+                r.periodic ? "converged" : "NOT converged", r.periodic_iterations, r.greedy_rate,
                 100 * r.greedy_rate / DiagonalSpin::kBound);
     // Checkable: a converged learner spins the right way (rate > 0) and never beats the bound.
-    if (r.converged && r.greedy_rate > 0 && r.greedy_rate <= DiagonalSpin::kBound) ++good;
+    if (r.periodic && r.greedy_rate > 0 && r.greedy_rate <= DiagonalSpin::kBound) ++good;
     mean += r.greedy_rate / static_cast<double>(results.size());
   }
   std::printf("diagonal-spin: %d of %zu learners converged to a positive spin below the bound; mean rate %.4f\n",

@@ -9,6 +9,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <algorithm>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -17,51 +19,49 @@
 namespace hybridlearn {
 namespace {
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
-}
+// The row's identity, before the result columns; the grid's coordinates follow the first of
+// those (seed).
+const std::vector<std::string> kIdentity = {"learner", "point", "trial"};
 
-const std::vector<std::string> kBefore = {"learner", "point", "trial", "seed"};
-const std::vector<std::string> kAfter = {"status",        "periodic",     "periodic_iterations", "greedy_rate",
-                                         "pct_reference", "pct_bound",    "learning_hits",    "explore_hits",
-                                         "sim_time",      "integrator_steps", "rhs_evals",    "corner_fallbacks",
-                                         "steady",        "steady_iterations", "hits_to_target"};
-// The steady pair and hits_to_target come last of kAfter: 0/1 and a hit count exactly when
-// steady, then a hit count or empty.
-constexpr std::size_t kTailColumns = 3;
-
-bool parse_int(const std::string& s, long long lo, long long hi) {
+bool parse_index(const std::string& s, long long hi) {
   if (s.empty() || s.size() > 20) return false;
   char* end = nullptr;
   errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  return errno == 0 && *end == '\0' && v >= lo && v <= hi;
-}
-bool parse_uint(const std::string& s) {
-  if (s.empty() || s.size() > 20 || s[0] == '-' || s[0] == '+') return false;
-  char* end = nullptr;
-  errno = 0;
-  std::strtoull(s.c_str(), &end, 10);
-  return errno == 0 && *end == '\0';
-}
-bool parse_real(const std::string& s) {
-  if (s.empty() || s.size() > 40) return false;
-  char* end = nullptr;
-  std::strtod(s.c_str(), &end);
-  return *end == '\0';
+  return errno == 0 && *end == '\0' && v >= 0 && v <= hi;
 }
 
 }  // namespace
 
 std::vector<std::string> results_columns(const std::vector<std::string>& coord_names, bool wall_time) {
-  std::vector<std::string> c = kBefore;
-  c.insert(c.end(), coord_names.begin(), coord_names.end());
-  c.insert(c.end(), kAfter.begin(), kAfter.end());
-  if (wall_time) c.push_back("wall_s");
-  c.push_back("failure");
+  std::vector<std::string> c = kIdentity;
+  for (const ResultField* f : result_columns(wall_time)) {
+    c.push_back(f->name);
+    if (c.size() == kIdentity.size() + 1) c.insert(c.end(), coord_names.begin(), coord_names.end());
+  }
   return c;
+}
+
+std::string results_markdown() {
+  static const char* kKinds[] = {"unsigned integer", "ok or failed", "0 or 1", "integer", "integer or empty", "number",
+                                 "number, empty when failed", "number or empty", "text", ""};
+  std::string s = "| column | value | meaning |\n|---|---|---|\n";
+  s += "| learner, point, trial | integer | the learner's index, grid point and trial |\n";
+  for (const ResultField* f : result_columns(true)) {
+    s += std::string("| ") + f->name + " | " + kKinds[static_cast<int>(f->kind)] + " | " + f->doc +
+         (f->column == ResultColumn::timed ? " (with `output.wall_time`, the default)" : "") + " |\n";
+    if (std::string(f->name) == "seed") s += "| one column per grid key | text | that key's value at the learner's grid point |\n";
+  }
+  return s;
+}
+
+void set_percentages(LaneResult& r, const std::vector<ReferenceRate>& refs) {
+  auto pct = [&](std::size_t i) {
+    return !r.failed() && refs.size() > i && refs[i].rate != 0 ? 100.0 * r.greedy_rate / refs[i].rate
+                                                              : std::numeric_limits<double>::quiet_NaN();
+  };
+  r.pct_reference = pct(0);
+  r.pct_bound = pct(1);
 }
 
 std::string csv_quote(const std::string& f) {
@@ -82,25 +82,15 @@ std::string results_header(const std::vector<std::string>& coord_names, bool wal
 }
 
 std::string format_result_row(int learner, int point, int trial, const std::vector<std::string>& coords,
-                              const LaneResult& r, const std::vector<ReferenceRate>& refs, bool wall_time) {
-  std::string s = std::to_string(learner) + "," + std::to_string(point) + "," + std::to_string(trial) + "," +
-                  std::to_string(r.seed);
-  for (const auto& c : coords) s += "," + csv_quote(c);
-  s += r.failed ? ",failed" : ",ok";
-  s += r.converged ? ",1" : ",0";
-  s += "," + (r.converged ? std::to_string(r.iterations) : std::string());
-  s += "," + (r.failed ? std::string() : num(r.greedy_rate));
-  for (std::size_t i = 0; i < 2; ++i)
-    s += "," + (!r.failed && refs.size() > i && refs[i].rate != 0 ? num(100.0 * r.greedy_rate / refs[i].rate)
-                                                                  : std::string());
-  s += "," + std::to_string(r.learning_hits) + "," + std::to_string(r.explore_hits) + "," + num(r.sim_time) + "," +
-       std::to_string(r.integrator_steps) + "," + std::to_string(r.rhs_evals) + "," +
-       std::to_string(r.corner_fallbacks);
-  s += r.steady ? ",1," + std::to_string(r.steady_iterations) : ",0,";
-  s += "," + (r.hits_to_target >= 0 ? std::to_string(r.hits_to_target) : std::string());
-  if (wall_time) s += "," + num(r.wall_time);
-  s += "," + csv_quote(r.failure) + "\n";
-  return s;
+                              const LaneResult& r, bool wall_time) {
+  std::string s = std::to_string(learner) + "," + std::to_string(point) + "," + std::to_string(trial);
+  const std::vector<std::string> cells = result_cells(r, wall_time);
+  for (std::size_t j = 0; j < cells.size(); ++j) {
+    s += "," + csv_quote(cells[j]);
+    if (j == 0)
+      for (const auto& c : coords) s += "," + csv_quote(c);
+  }
+  return s + "\n";
 }
 
 std::vector<std::string> split_csv_line(const std::string& line) {
@@ -138,12 +128,22 @@ std::vector<std::string> split_csv_line(const std::string& line) {
   return out;
 }
 
+LaneResult parse_result_row(const std::vector<std::string>& fields, std::size_t coord_count, bool wall_time) {
+  const std::size_t first = kIdentity.size();
+  if (fields.size() < first + 1 + coord_count) throw Error("has too few fields");
+  std::vector<std::string> cells = {fields[first]};
+  cells.insert(cells.end(), fields.begin() + static_cast<std::ptrdiff_t>(first + 1 + coord_count), fields.end());
+  return parse_result_cells(cells, wall_time);
+}
+
 ResultsTable parse_results(const std::string& text, const std::string& file, const std::string& expected_header,
                            int learner_count) {
   ResultsTable t;
   std::size_t pos = 0;
   int line_no = 0;
   std::vector<std::string> columns;
+  bool timed = false;
+  std::size_t coord_count = 0;
   while (pos < text.size()) {
     const std::size_t nl = text.find('\n', pos);
     ++line_no;
@@ -166,8 +166,11 @@ ResultsTable parse_results(const std::string& text, const std::string& file, con
       } catch (const Error& e) {
         throw ValidationError(where, std::string("bad header: ") + e.what());
       }
-      if (columns.size() < kBefore.size() + kAfter.size() + 1 || columns[0] != "learner" || columns.back() != "failure")
+      if (columns.size() < kIdentity.size() + result_columns(false).size() || columns[0] != "learner" ||
+          columns.back() != "failure")
         throw ValidationError(where, "not a hybridlearn results header");
+      timed = std::find(columns.begin(), columns.end(), "wall_s") != columns.end();
+      coord_count = columns.size() - kIdentity.size() - result_columns(timed).size();
       continue;
     }
     std::vector<std::string> f;
@@ -179,32 +182,17 @@ ResultsTable parse_results(const std::string& text, const std::string& file, con
     if (f.size() != columns.size())
       throw ValidationError(where, "has " + std::to_string(f.size()) + " fields, the header has " +
                                        std::to_string(columns.size()));
-    if (!parse_int(f[0], 0, learner_count - 1L))
+    if (!parse_index(f[0], learner_count - 1L))
       throw ValidationError(where, "learner index '" + f[0].substr(0, 40) + "' is not an integer in [0, " +
                                        std::to_string(learner_count) + ")");
     const int learner = std::atoi(f[0].c_str());
-    if (!parse_int(f[1], 0, 1L << 31) || !parse_int(f[2], 0, 1L << 31) || !parse_uint(f[3]))
-      throw ValidationError(where, "point, trial or seed is not a non-negative integer");
-    const std::size_t k = columns.size() - kAfter.size() - 1 - (columns[columns.size() - 2] == "wall_s" ? 1 : 0);
-    const std::string& status = f[k];
-    if (status != "ok" && status != "failed") throw ValidationError(where, "status '" + status.substr(0, 40) + "' is not ok or failed");
-    if (f[k + 1] != "0" && f[k + 1] != "1") throw ValidationError(where, "periodic must be 0 or 1");
-    if ((f[k + 1] == "1") != !f[k + 2].empty() || (!f[k + 2].empty() && !parse_int(f[k + 2], 0, 1LL << 62)))
-      throw ValidationError(where, "periodic_iterations must be an integer exactly when periodic is 1");
-    for (std::size_t j = k + 3; j < k + 6; ++j)
-      if (!f[j].empty() && !parse_real(f[j])) throw ValidationError(where, "column " + columns[j] + " is not a number");
-    for (std::size_t j = k + 6; j < k + kAfter.size() - kTailColumns; ++j) {
-      const bool ok = columns[j] == "sim_time" ? parse_real(f[j]) : parse_int(f[j], 0, 1LL << 62);
-      if (!ok) throw ValidationError(where, "column " + columns[j] + " is not a number");
+    if (!parse_index(f[1], 1L << 31) || !parse_index(f[2], 1L << 31))
+      throw ValidationError(where, "point or trial is not a non-negative integer");
+    try {
+      parse_result_row(f, coord_count, timed);
+    } catch (const Error& e) {
+      throw ValidationError(where, e.what());
     }
-    const std::size_t st = k + kAfter.size() - kTailColumns;
-    if (f[st] != "0" && f[st] != "1") throw ValidationError(where, "steady must be 0 or 1");
-    if ((f[st] == "1") != !f[st + 1].empty() || (!f[st + 1].empty() && !parse_int(f[st + 1], 0, 1LL << 62)))
-      throw ValidationError(where, "steady_iterations must be an integer exactly when steady is 1");
-    if (!f[st + 2].empty() && !parse_int(f[st + 2], 0, 1LL << 62))
-      throw ValidationError(where, "hits_to_target must be empty or a non-negative integer");
-    if (columns[columns.size() - 2] == "wall_s" && !parse_real(f[f.size() - 2]))
-      throw ValidationError(where, "column wall_s is not a number");
     if (!t.rows.emplace(learner, line + "\n").second)
       throw ValidationError(where, "learner " + std::to_string(learner) + " appears twice");
   }

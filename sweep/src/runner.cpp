@@ -183,8 +183,9 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       for (int j = lo; j < hi; ++j) {
         const int i = idx[static_cast<std::size_t>(j)];
         const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
-        const LaneResult& r = res[j - lo];
-        on_row(i, format_result_row(i, c.point_of(i), c.trial_of(i), p.coords, r, p.system->references(), c.wall_time), r);
+        LaneResult r = res[j - lo];
+        set_percentages(r, p.system->references());
+        on_row(i, format_result_row(i, c.point_of(i), c.trial_of(i), p.coords, r, c.wall_time), r);
         auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
         if (t != traces.end()) t->second->close();
       }
@@ -222,13 +223,12 @@ SweepWriter::SweepWriter(const SweepConfig& c, const SweepOptions& o, const std:
         throw ValidationError(res, "learner " + std::to_string(i) + " does not belong to shard " +
                                        std::to_string(o.shard.index) + "/" + std::to_string(o.shard.count));
       // The row must be this learner's: its seed is a function of the config and the index.
-      const auto f = split_csv_line(row.substr(0, row.size() - 1));
-      if (f[3] != std::to_string(c.seed_of(i)))
-        throw ValidationError(res, "learner " + std::to_string(i) + " has seed " + f[3] + ", expected " +
+      const LaneResult r = parse_result_row(split_csv_line(row.substr(0, row.size() - 1)), c.coord_names.size(), c.wall_time);
+      if (r.seed != c.seed_of(i))
+        throw ValidationError(res, "learner " + std::to_string(i) + " has seed " + std::to_string(r.seed) + ", expected " +
                                        std::to_string(c.seed_of(i)) + " (rows of another configuration?)");
-      const std::size_t k = 4 + c.coord_names.size();
-      if (f[k] == "failed") ++failed_;
-      if (f[k + 1] == "1") ++converged_;
+      if (r.failed()) ++failed_;
+      if (r.periodic) ++converged_;
     }
     rows_ = std::move(t.rows);
     resumed_ = static_cast<int>(rows_.size());
@@ -239,8 +239,8 @@ SweepWriter::SweepWriter(const SweepConfig& c, const SweepOptions& o, const std:
 
 void SweepWriter::add(int learner, const std::string& row, const LaneResult& r) {
   rows_[learner] = row;
-  if (r.failed) ++failed_;
-  if (r.converged) ++converged_;
+  if (r.failed()) ++failed_;
+  if (r.periodic) ++converged_;
   updates += r.learning_hits;
 }
 

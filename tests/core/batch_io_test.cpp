@@ -60,25 +60,43 @@ void perturb(AlignedVector<T>& v) {
   }
 }
 
+// A result field's bytes (a string's characters, a vector's elements), for bit-exact comparison.
+template <class T>
+std::string field_bytes(const T& v) {
+  if constexpr (std::is_same_v<T, std::string>) return v;
+  else if constexpr (std::is_same_v<T, std::vector<double>>)
+    return std::string(reinterpret_cast<const char*>(v.data()), v.size() * sizeof(double));
+  else return std::string(reinterpret_cast<const char*>(&v), sizeof v);
+}
+
+// name -> bytes of every field of the result list that a save file keeps (core/result.hpp).
+std::map<std::string, std::string> saved_fields(const LaneResult& r) {
+  std::map<std::string, std::string> out;
+  r.for_each_field([&](const char* name, const auto& v, ResultKind, ResultColumn, int save) {
+    if (save >= 0) out[name] = field_bytes(v);
+  });
+  return out;
+}
+
 // Every field a save file keeps, doubles bit for bit.
 void expect_same_results(const LaneResult& a, const LaneResult& b, const std::string& what) {
-  auto same_bits = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
-  EXPECT_EQ(a.seed, b.seed) << what;
-  EXPECT_EQ(a.converged, b.converged) << what;
-  EXPECT_EQ(a.steady, b.steady) << what;
-  EXPECT_EQ(a.steady_iterations, b.steady_iterations) << what;
-  EXPECT_EQ(a.checkpoint_rates, b.checkpoint_rates) << what;
-  EXPECT_EQ(a.hits_to_target, b.hits_to_target) << what;
-  EXPECT_EQ(a.failed, b.failed) << what;
-  EXPECT_EQ(a.failure, b.failure) << what;
-  const long ints_a[] = {a.iterations, a.learning_hits, a.explore_hits, a.integrator_steps, a.rhs_evals,
-                         a.corner_fallbacks, a.tune_trials, a.tune_accepted, a.tune_start};
-  const long ints_b[] = {b.iterations, b.learning_hits, b.explore_hits, b.integrator_steps, b.rhs_evals,
-                         b.corner_fallbacks, b.tune_trials, b.tune_accepted, b.tune_start};
-  for (std::size_t i = 0; i < std::size(ints_a); ++i) EXPECT_EQ(ints_a[i], ints_b[i]) << what << ", count " << i;
-  EXPECT_TRUE(same_bits(a.greedy_rate, b.greedy_rate)) << what << ": " << a.greedy_rate << " vs " << b.greedy_rate;
-  EXPECT_TRUE(same_bits(a.sim_time, b.sim_time)) << what;
-  EXPECT_TRUE(same_bits(a.tune_rate, b.tune_rate)) << what;
+  const auto fa = saved_fields(a), fb = saved_fields(b);
+  for (const auto& [name, bytes] : fa) EXPECT_EQ(bytes, fb.at(name)) << what << ": result field " << name;
+}
+
+// Gives every field of a result a value unlike its default and unlike the other fields'.
+void perturb_result(LaneResult& r) {
+  int n = 0;
+  r.for_each_field([&](const char*, auto& v, ResultKind, ResultColumn, int) {
+    using T = std::decay_t<decltype(v)>;
+    ++n;
+    if constexpr (std::is_same_v<T, bool>) v = !v;
+    else if constexpr (std::is_same_v<T, LearnerStatus>) v = LearnerStatus::failed;
+    else if constexpr (std::is_same_v<T, std::string>) v = "lost " + std::to_string(n);
+    else if constexpr (std::is_same_v<T, std::vector<double>>) v = {0.25 * n, 0.5};
+    else if constexpr (std::is_same_v<T, double>) v = 0.8125 + n;
+    else v = static_cast<T>(100 * n + 7);
+  });
 }
 
 template <class T>
@@ -114,8 +132,8 @@ TEST(BatchIo, SaveLoadContinueIsBitIdenticalToAnUninterruptedRun) {
     integ.run(resumed, l2);
     for (int l = 0; l < 3; ++l) {
       const LaneResult &a = whole.results[static_cast<std::size_t>(l)], &b = resumed.results[static_cast<std::size_t>(l)];
-      EXPECT_FALSE(b.failed) << b.failure;
-      EXPECT_EQ(a.iterations, b.iterations) << "cut " << cut;
+      EXPECT_FALSE(b.failed()) << b.failure;
+      EXPECT_EQ(a.periodic_iterations, b.periodic_iterations) << "cut " << cut;
       EXPECT_EQ(a.learning_hits, b.learning_hits);
       EXPECT_EQ(std::memcmp(&a.greedy_rate, &b.greedy_rate, sizeof(double)), 0) << a.greedy_rate << " vs " << b.greedy_rate;
       EXPECT_EQ(std::memcmp(&a.sim_time, &b.sim_time, sizeof(double)), 0);
@@ -193,7 +211,7 @@ TEST(BatchIo, SaveLoadInTheMiddleOfTuningContinuesBitIdentically) {
     long accepted = 0;  // kept moves after the cut
     for (int l = 0; l < 4; ++l) accepted -= first.tune.accepted[static_cast<std::size_t>(l)];
     for (int l = 0; l < 4; ++l) {
-      EXPECT_FALSE(resumed.results[static_cast<std::size_t>(l)].failed) << resumed.results[static_cast<std::size_t>(l)].failure;
+      EXPECT_FALSE(resumed.results[static_cast<std::size_t>(l)].failed()) << resumed.results[static_cast<std::size_t>(l)].failure;
       expect_same_results(whole.results[static_cast<std::size_t>(l)], resumed.results[static_cast<std::size_t>(l)],
                           "trials " + std::to_string(trials) + " lane " + std::to_string(l));
       accepted += resumed.results[static_cast<std::size_t>(l)].tune_accepted;
@@ -236,7 +254,9 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
     if (role == BufferRole::state || role == BufferRole::stat) perturb(v), ++restored;
   });
   LaneResult& slot = changed.results[1];
-  slot = {77, true, 12, 3400, 56, 0.8125, 99.5, 4000, 9000, 3, 14, 6, 0.9375, 1200, true, 2400, {0.25, 0.5}, 2100, true, true, 1.5, "lost"};
+  perturb_result(slot);
+  for (const auto& [name, bytes] : saved_fields(LaneResult{}))
+    EXPECT_NE(saved_fields(slot).at(name), bytes) << "result field " << name << " was not changed";
   std::stringstream file;
   save_batch_state(changed, file);
   LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
@@ -275,6 +295,35 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
     (void)v;
   });
   EXPECT_EQ(buffer_bytes(other, true), before);
+}
+
+}  // namespace
+}  // namespace hybridlearn
+
+namespace hybridlearn {
+namespace {
+
+// The result records close a save file in the layout earlier builds wrote (kBatchStateVersion 4):
+// written out here by hand, field by field, independently of the result list's save slots.
+TEST(BatchIo, ResultRecordKeepsItsHistoricLayout) {
+  LearnerBatch b = testing::brockett_batch(2, 4, 32, {});
+  for (LaneResult& r : b.results) perturb_result(r);
+  std::string want;
+  auto put = [&want](const auto& v) { want += field_bytes(v); };
+  for (const LaneResult& r : b.results) {
+    put(r.seed), put(std::uint8_t{r.periodic}), put(std::int64_t{r.periodic_iterations});
+    put(std::int64_t{r.learning_hits}), put(std::int64_t{r.explore_hits}), put(r.greedy_rate), put(r.sim_time);
+    put(std::int64_t{r.integrator_steps}), put(std::int64_t{r.rhs_evals}), put(std::int64_t{r.corner_fallbacks});
+    put(std::int64_t{r.tune_trials}), put(std::int64_t{r.tune_accepted}), put(r.tune_rate), put(std::int64_t{r.tune_start});
+    put(std::uint8_t{r.steady}), put(std::int64_t{r.steady_iterations});
+    put(std::uint64_t{r.checkpoint_rates.size()}), put(r.checkpoint_rates), put(std::int64_t{r.hits_to_target});
+    put(std::uint8_t{r.failed()}), put(static_cast<std::uint32_t>(r.failure.size())), put(r.failure);
+  }
+  std::stringstream file;
+  save_batch_state(b, file);
+  const std::string bytes = file.str();
+  ASSERT_GE(bytes.size(), want.size());
+  EXPECT_EQ(bytes.substr(bytes.size() - want.size()), want);
 }
 
 }  // namespace

@@ -58,13 +58,13 @@ void expect_batch_independent() {
   for (int l = 0; l < 7; ++l) {
     const LaneResult &r7 = b7.results[static_cast<std::size_t>(l)], &r64 = b64.results[static_cast<std::size_t>(l)];
     EXPECT_EQ(r7.seed, r64.seed);
-    EXPECT_EQ(r7.iterations, r64.iterations);
+    EXPECT_EQ(r7.periodic_iterations, r64.periodic_iterations);
     EXPECT_EQ(r7.learning_hits, r64.learning_hits);
     EXPECT_EQ(r7.greedy_rate, r64.greedy_rate);  // bit-identical
     EXPECT_EQ(r7.sim_time, r64.sim_time);
   }
   EXPECT_EQ(b1.results[0].greedy_rate, b64.results[0].greedy_rate);
-  EXPECT_EQ(b1.results[0].iterations, b64.results[0].iterations);
+  EXPECT_EQ(b1.results[0].periodic_iterations, b64.results[0].periodic_iterations);
 }
 
 namespace {
@@ -156,15 +156,15 @@ TEST(LearnerBatch, FailedLaneKeepsItsTuneFields) {
   b.converged_at[1] = 300;
   b.fail_lane(1, "injected");
   const LaneResult& r = b.results[1];
-  EXPECT_TRUE(r.failed);
+  EXPECT_TRUE(r.failed());
   EXPECT_EQ(r.failure, "injected");
   EXPECT_EQ(r.tune_trials, 12);
   EXPECT_EQ(r.tune_accepted, 5);
   EXPECT_EQ(r.tune_rate, 0.875);
   EXPECT_EQ(r.tune_start, 4321);
   EXPECT_EQ(r.learning_hits, 5000);
-  EXPECT_EQ(r.iterations, 300);
-  EXPECT_TRUE(r.converged);
+  EXPECT_EQ(r.periodic_iterations, 300);
+  EXPECT_TRUE(r.periodic);
   EXPECT_EQ(b.phase[1], LanePhase::failed);
   EXPECT_EQ(b.results[0].tune_start, -1);  // the other lane untouched
 }

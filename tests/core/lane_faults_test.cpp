@@ -115,13 +115,13 @@ void expect_only_faulty_lane_failed(const std::vector<LaneResult>& got, const st
     const LaneResult& g = got[static_cast<std::size_t>(i)];
     const LaneResult& c = clean[static_cast<std::size_t>(i)];
     if (i == kFaultyLane) {
-      EXPECT_TRUE(g.failed);
+      EXPECT_TRUE(g.failed());
       EXPECT_NE(g.failure.find(reason), std::string::npos) << "failure: '" << g.failure << "'";
       continue;
     }
-    EXPECT_FALSE(g.failed) << "lane " << i << ": " << g.failure;
+    EXPECT_FALSE(g.failed()) << "lane " << i << ": " << g.failure;
     EXPECT_EQ(g.greedy_rate, c.greedy_rate) << "lane " << i;
-    EXPECT_EQ(g.iterations, c.iterations) << "lane " << i;
+    EXPECT_EQ(g.periodic_iterations, c.periodic_iterations) << "lane " << i;
     EXPECT_EQ(g.learning_hits, c.learning_hits) << "lane " << i;
     EXPECT_EQ(g.rhs_evals, c.rhs_evals) << "lane " << i;
   }
@@ -131,7 +131,7 @@ class LaneFaults : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(LaneFaults, NonFiniteRate) {
   const auto clean = train_parallel(source(kNone), factory(GetParam()), one_batch());
-  for (const auto& r : clean) ASSERT_FALSE(r.failed) << r.failure;
+  for (const auto& r : clean) ASSERT_FALSE(r.failed()) << r.failure;
   const auto got = train_parallel(source(kNanRate), factory(GetParam()), one_batch());
   // dopri sees a NaN error norm; CVODE fails its error test repeatedly.
   expect_only_faulty_lane_failed(got, clean, GetParam() == "dopri" ? "non-finite state" : "CV_");

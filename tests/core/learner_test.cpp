@@ -337,13 +337,13 @@ double run_trap(double corner_eps, LaneResult* out) {
 TEST(Learner, CornerRuleBreaksZenoTraps) {
   LaneResult r;
   const double t_end = run_trap(1e-4, &r);
-  EXPECT_FALSE(r.failed) << r.failure;
+  EXPECT_FALSE(r.failed()) << r.failure;
   EXPECT_GT(r.sim_time, 10.0);  // 400 hits, none vanishing: the state left the corner
   EXPECT_GT(t_end, 10.0);
   // Without the rule the same table stalls: time converges and a segment degenerates.
   LaneResult bad;
   run_trap(0.0, &bad);
-  EXPECT_TRUE(bad.failed || bad.sim_time < 2.0) << bad.sim_time;
+  EXPECT_TRUE(bad.failed() || bad.sim_time < 2.0) << bad.sim_time;
 }
 
 }  // namespace hybridlearn

@@ -50,8 +50,8 @@ void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>
   ASSERT_EQ(a.size(), b.size());
   for (std::size_t i = 0; i < a.size(); ++i) {
     EXPECT_EQ(a[i].seed, b[i].seed);
-    EXPECT_EQ(a[i].failed, b[i].failed);
-    EXPECT_EQ(a[i].iterations, b[i].iterations) << i;
+    EXPECT_EQ(a[i].failed(), b[i].failed());
+    EXPECT_EQ(a[i].periodic_iterations, b[i].periodic_iterations) << i;
     EXPECT_EQ(a[i].learning_hits, b[i].learning_hits) << i;
     EXPECT_EQ(a[i].greedy_rate, b[i].greedy_rate) << i;  // bit-identical
     EXPECT_EQ(a[i].sim_time, b[i].sim_time) << i;
@@ -71,7 +71,7 @@ TEST(TrainParallel, SameResultsForAnyThreadCountAndChunking) {
   const auto r1 = train_parallel(src, f, one), r2 = train_parallel(src, f, two), r3 = train_parallel(src, f, tiny);
   expect_same(r1, r2);
   expect_same(r1, r3);
-  for (const auto& r : r1) EXPECT_TRUE(r.converged);
+  for (const auto& r : r1) EXPECT_TRUE(r.periodic);
 }
 
 TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
@@ -82,7 +82,7 @@ TEST(TrainParallel, SerpentOnBatchedDopriIsDeterministic) {
   const auto r3 = train_parallel(src, f, opts(2, 1));
   expect_same(r1, r2);
   expect_same(r1, r3);
-  for (const auto& r : r1) EXPECT_FALSE(r.failed) << r.failure;
+  for (const auto& r : r1) EXPECT_FALSE(r.failed()) << r.failure;
 }
 
 TEST(TrainParallel, SerpentWithAlphaDecayIsDeterministic) {

@@ -127,7 +127,7 @@ TEST(Tuning, OrientationStepMovesTheNormalTheWayTheMeasuredRateRises) {
     AnalyticIntegrator integ;
     train(b, integ);
     const LaneResult& r = b.results[0];
-    ASSERT_FALSE(r.failed) << r.failure;
+    ASSERT_FALSE(r.failed()) << r.failure;
     EXPECT_GT(r.tune_accepted, 0);
     const double phi = normal_angle(b, 0);
     if (last == 10.0) EXPECT_GT(phi, 0.01) << "vertex below the axis: counter-clockwise";
@@ -173,7 +173,7 @@ TEST(Tuning, CachesMatchARecomputationAndDbarStaysInsideTheBox) {
     train(b, integ);
     long kept = 0, turned = 0;
     for (int l = 0; l < 4; ++l) {
-      ASSERT_FALSE(b.results[static_cast<std::size_t>(l)].failed) << b.results[static_cast<std::size_t>(l)].failure;
+      ASSERT_FALSE(b.results[static_cast<std::size_t>(l)].failed()) << b.results[static_cast<std::size_t>(l)].failure;
       kept += b.results[static_cast<std::size_t>(l)].tune_accepted;
       for (int i = 0; i < eta; ++i)
         turned += std::abs(std::atan2(b.normals[b.at(2 * i + 1, l)], b.normals[b.at(2 * i, l)]) -
@@ -194,8 +194,8 @@ TEST(Tuning, AdaptiveModeConvergesAboveTheStatedRates) {
     double mean = 0.0;
     for (int l = 0; l < 8; ++l) {
       const LaneResult& r = b.results[static_cast<std::size_t>(l)];
-      ASSERT_FALSE(r.failed) << r.failure;
-      EXPECT_TRUE(r.converged) << "lane " << l;
+      ASSERT_FALSE(r.failed()) << r.failure;
+      EXPECT_TRUE(r.periodic) << "lane " << l;
       EXPECT_GT(r.greedy_rate, eta == 4 ? 0.98 : 0.9) << "lane " << l;
       mean += r.greedy_rate / 8;
     }
@@ -224,7 +224,7 @@ TEST(Tuning, SameResultsForAnyBatchSizeAndThreadCount) {
     const auto c = train_parallel(src, f, parallel);
     ASSERT_EQ(a.size(), c.size());
     for (std::size_t i = 0; i < a.size(); ++i) {
-      EXPECT_EQ(a[i].iterations, c[i].iterations) << mode << " " << i;
+      EXPECT_EQ(a[i].periodic_iterations, c[i].periodic_iterations) << mode << " " << i;
       EXPECT_EQ(a[i].learning_hits, c[i].learning_hits) << mode << " " << i;
       EXPECT_EQ(a[i].tune_trials, c[i].tune_trials) << mode << " " << i;
       EXPECT_EQ(a[i].tune_accepted, c[i].tune_accepted) << mode << " " << i;

@@ -59,8 +59,8 @@ LearnerParams small(LearnerParams p, long max_hits) {
 }
 
 void expect_same_learner(const LaneResult& a, const LaneResult& b, const char* what) {
-  EXPECT_EQ(a.converged, b.converged) << what;
-  EXPECT_EQ(a.iterations, b.iterations) << what;
+  EXPECT_EQ(a.periodic, b.periodic) << what;
+  EXPECT_EQ(a.periodic_iterations, b.periodic_iterations) << what;
   EXPECT_EQ(a.learning_hits, b.learning_hits) << what;
   EXPECT_EQ(a.explore_hits, b.explore_hits) << what;
   EXPECT_EQ(a.integrator_steps, b.integrator_steps) << what;
@@ -69,7 +69,7 @@ void expect_same_learner(const LaneResult& a, const LaneResult& b, const char* w
   EXPECT_EQ(a.tune_trials, b.tune_trials) << what;
   EXPECT_EQ(a.tune_accepted, b.tune_accepted) << what;
   EXPECT_EQ(a.steady_iterations, b.steady_iterations) << what;
-  EXPECT_EQ(a.failed, b.failed) << what;
+  EXPECT_EQ(a.failed(), b.failed()) << what;
   EXPECT_TRUE(same_bits(a.greedy_rate, b.greedy_rate)) << what << ": " << a.greedy_rate << " vs " << b.greedy_rate;
   EXPECT_TRUE(same_bits(a.sim_time, b.sim_time)) << what;
 }

@@ -73,7 +73,7 @@ TEST(BatchedDopri, BrockettMatchesTheAnalyticFlow) {
   train(d, id);
   for (int l = 0; l < 5; ++l) {
     const auto &ra = a.results[static_cast<std::size_t>(l)], &rd = d.results[static_cast<std::size_t>(l)];
-    EXPECT_EQ(ra.iterations, rd.iterations);
+    EXPECT_EQ(ra.periodic_iterations, rd.periodic_iterations);
     EXPECT_EQ(ra.learning_hits, rd.learning_hits);
     EXPECT_NEAR(ra.greedy_rate, rd.greedy_rate, 1e-10);
   }

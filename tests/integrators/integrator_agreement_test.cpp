@@ -43,7 +43,7 @@ TEST_P(IntegratorAgreement, SameBoundarySequenceAndExternalState) {
   CvodeIntegrator ic(o);
   train(a, ia, &ra);
   train(c, ic, &rc);
-  ASSERT_FALSE(c.results[0].failed) << c.results[0].failure;
+  ASSERT_FALSE(c.results[0].failed()) << c.results[0].failure;
   ASSERT_EQ(ra.rows.size(), rc.rows.size());
   ASSERT_GT(ra.rows.size(), 500u);
   for (std::size_t i = 0; i < ra.rows.size(); ++i) {

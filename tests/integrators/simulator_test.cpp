@@ -205,7 +205,7 @@ TYPED_TEST(EveryIntegrator, InternalRateNotTheInputCrossesWhereTheClosedFormDoes
   }
   const Ran ran = run(*integ, p, {kTour}, {LearnerParams{}});
   const Replay& r = ran.replay;
-  ASSERT_FALSE(ran.batch->results[0].failed) << ran.batch->results[0].failure;
+  ASSERT_FALSE(ran.batch->results[0].failed()) << ran.batch->results[0].failure;
   ASSERT_EQ(r.hits[0].size(), kTour.size());
   const std::vector<Replay::Hit> want = relaxing_closed_form(p, kTour, r.hits[0]);
   // Stated tolerance of the default settings (dopri rtol 1e-6, CVODE rtol 1e-8): 1e-6 in time and state.
@@ -262,9 +262,9 @@ void expect_lane_one_fails(SegmentIntegrator& integ, const LearningProblem& p, C
   const Ran ran = run(integ, p, {{{2, 0}}, {bad}}, {LearnerParams{}, lane1});
   const Replay& r = ran.replay;
   const LearnerBatch* b = ran.batch.get();
-  EXPECT_FALSE(b->results[0].failed) << b->results[0].failure;
+  EXPECT_FALSE(b->results[0].failed()) << b->results[0].failure;
   EXPECT_EQ(r.hits[0].size(), 1u);
-  ASSERT_TRUE(b->results[1].failed);
+  ASSERT_TRUE(b->results[1].failed());
   const std::string& msg = b->results[1].failure;
   EXPECT_EQ(occurrences(msg, why), 1) << msg;
   EXPECT_EQ(occurrences(msg, "controller 3: "), 1) << msg;

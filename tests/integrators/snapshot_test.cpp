@@ -57,7 +57,7 @@ void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>
   for (std::size_t l = 0; l < a.size(); ++l) {
     EXPECT_EQ(a[l].learning_hits, b[l].learning_hits) << what << " lane " << l;
     EXPECT_EQ(a[l].explore_hits, b[l].explore_hits) << what << " lane " << l;
-    EXPECT_EQ(a[l].iterations, b[l].iterations) << what << " lane " << l;
+    EXPECT_EQ(a[l].periodic_iterations, b[l].periodic_iterations) << what << " lane " << l;
     EXPECT_EQ(a[l].integrator_steps, b[l].integrator_steps) << what << " lane " << l;
     EXPECT_EQ(a[l].rhs_evals, b[l].rhs_evals) << what << " lane " << l;
     EXPECT_EQ(a[l].tune_accepted, b[l].tune_accepted) << what << " lane " << l;

@@ -33,7 +33,7 @@ def same_rows(arr, rows):
             if isinstance(v, (float, np.floating)):
                 assert (math.isnan(v) and text == "") or float(text) == v, col
             elif isinstance(v, (int, np.integer)):
-                assert (v == -1 and text == "") or int(text) == v, col
+                assert int(text) == v, col
             else:
                 assert str(v) == text, col
 
@@ -85,6 +85,30 @@ def test_frame_is_a_dataframe_of_the_same_rows():
     import pandas as pd  # python3-pandas is in scripts/install-deps.sh
     df = hl.train(trials=2, frame=True)
     assert isinstance(df, pd.DataFrame) and list(df["seed"]) == list(hl.train(trials=2)["seed"])
+
+
+def test_empty_cells_are_missing_not_numbers(tmp_path):
+    # Literal mode never converges: every periodic_iterations cell is empty. A mean must skip
+    # them, as pandas' own reading of the same results.csv does, never average a sentinel.
+    import pandas as pd
+    args = dict(mode="literal", max_hits=600, eval_hits=100)
+    df = hl.train(trials=3, frame=True, **args)
+    arr = hl.train(trials=3, **args)
+    assert str(df["periodic_iterations"].dtype) == "Int64" and df["periodic_iterations"].isna().all()
+    assert np.isnan(arr["periodic_iterations"]).all()
+    out = tmp_path / "r.csv"
+    subprocess.run([CLI, "train", "--mode", "literal", "--max-hits", "600", "--eval-hits", "100", "--trials", "3",
+                    "--results", str(out)], check=True, stdout=subprocess.DEVNULL)
+    csv_df = pd.read_csv(out)
+    assert csv_df["periodic_iterations"].isna().all() and pd.isna(df["periodic_iterations"].mean())
+    both = hl.train(trials=4, frame=True)  # value mode converges: counts stay exact integers
+    assert (both["periodic_iterations"] == pd.read_csv(write_rows(tmp_path, 4))["periodic_iterations"]).all()
+
+
+def write_rows(tmp_path, trials):
+    out = tmp_path / "v.csv"
+    subprocess.run([CLI, "train", "--trials", str(trials), "--results", str(out)], check=True, stdout=subprocess.DEVNULL)
+    return out
 
 
 def test_help_lists_every_key_with_its_default():

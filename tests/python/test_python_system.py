@@ -52,7 +52,7 @@ def test_python_brockett_equals_its_cpp_twin(integrator):
     cpp = hl.train("brockett", trials=6, seed=5, integrator=integrator, max_hits=3000)
     py = hl.train("py-brockett", trials=6, seed=5, integrator=integrator, max_hits=3000)
     for col in INT_COLUMNS + ("greedy_rate",):
-        assert (cpp[col] == py[col]).all(), col
+        assert np.array_equal(cpp[col], py[col], equal_nan=True), col
     assert (py["greedy_rate"] > 0.5).all()
 
 

@@ -111,7 +111,7 @@ TEST(RobotPlant, LearnsThroughThePtyAgainstTheEmulator) {
   const Outcome o = drive(b, {});
   ASSERT_EQ(o.error, "");
   const LaneResult& r = b.results[0];
-  ASSERT_FALSE(r.failed) << r.failure;
+  ASSERT_FALSE(r.failed()) << r.failure;
   EXPECT_EQ(b.phase[0], LanePhase::done);
   EXPECT_GE(r.learning_hits, 300);  // hundreds of boundary hits over the link
   EXPECT_EQ(o.link.corrupt + o.link.lost + o.link.stale + o.link.bad_readings + o.link.timeouts, 0);

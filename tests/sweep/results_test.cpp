@@ -14,20 +14,21 @@
 namespace hybridlearn {
 namespace {
 
-LaneResult sample(bool converged, bool failed) {
+LaneResult sample(bool converged, bool failed, const std::vector<ReferenceRate>& refs) {
   LaneResult r;
   r.seed = 18446744073709551615ull;
-  r.converged = converged;
-  r.iterations = converged ? 321 : -1;
+  r.periodic = converged;
+  r.periodic_iterations = converged ? 321 : -1;
   r.learning_hits = 10321;
   r.explore_hits = 77;
   r.greedy_rate = 0.1 + 0.2;  // not exactly representable: checks the 17-digit round trip
   r.sim_time = 1234.5;
   r.integrator_steps = 9;
   r.rhs_evals = 54;
-  r.failed = failed;
+  r.status = failed ? LearnerStatus::failed : LearnerStatus::ok;
   if (failed) r.failure = "CVODE: CV_TOO_MUCH_WORK, at t = 1.5 \"lane 3\"";
-  r.wall_time = 0.25;
+  r.wall_s = 0.25;
+  set_percentages(r, refs);
   return r;
 }
 
@@ -37,9 +38,9 @@ const std::vector<ReferenceRate> kRefs = {{"sinusoid", 1.0}, {"bound", 2.0}};
 TEST(ResultsCsv, RoundTripIsByteExact) {
   const std::string h = results_header(kCoords, true);
   std::string text = h + "\n";
-  text += format_result_row(0, 0, 0, {"value", "4"}, sample(true, false), kRefs, true);
-  text += format_result_row(1, 0, 1, {"value, odd", "4"}, sample(false, false), kRefs, true);
-  text += format_result_row(2, 1, 0, {"literal", "8"}, sample(false, true), {}, true);
+  text += format_result_row(0, 0, 0, {"value", "4"}, sample(true, false, kRefs), true);
+  text += format_result_row(1, 0, 1, {"value, odd", "4"}, sample(false, false, kRefs), true);
+  text += format_result_row(2, 1, 0, {"literal", "8"}, sample(false, true, {}), true);
   const ResultsTable t = parse_results(text, "r.csv", h, 3);
   ASSERT_EQ(t.rows.size(), 3u);
   std::string again = t.header + "\n";
@@ -75,8 +76,8 @@ class ResultsCsvRejects : public testing::TestWithParam<Damage> {};
 
 TEST_P(ResultsCsvRejects, NamingTheLine) {
   const std::string h = results_header(kCoords, false);
-  std::string text = h + "\n" + format_result_row(0, 0, 0, {"value", "4"}, sample(true, false), kRefs, false) +
-                     format_result_row(1, 0, 1, {"value", "4"}, sample(false, false), kRefs, false);
+  std::string text = h + "\n" + format_result_row(0, 0, 0, {"value", "4"}, sample(true, false, kRefs), false) +
+                     format_result_row(1, 0, 1, {"value", "4"}, sample(false, false, kRefs), false);
   try {
     parse_results(GetParam().apply(text), "r.csv", h, 2);
     FAIL() << GetParam().what;
@@ -101,7 +102,7 @@ INSTANTIATE_TEST_SUITE_P(
         Damage{"bad number", [](std::string s) { return replace_first(s, ",321,", ",3x1,"); }, "r.csv:2: periodic_iterations"},
         Damage{"steady without its hit", [](std::string s) { return replace_first(s, ",0,,,\n", ",1,,,\n"); }, "r.csv:2: steady_iterations"},
         Damage{"bad hits_to_target", [](std::string s) { return replace_first(s, ",0,,,\n", ",0,,x,\n"); }, "r.csv:2: hits_to_target"},
-        Damage{"bad seed", [](std::string s) { return replace_first(s, ",18446744073709551615,", ",-5,"); }, "r.csv:2: point, trial or seed"},
+        Damage{"bad seed", [](std::string s) { return replace_first(s, ",18446744073709551615,", ",-5,"); }, "r.csv:2: seed '-5' is not a non-negative integer"},
         Damage{"nul byte", [](std::string s) { s[s.size() / 2] = '\0'; return s; }, "r.csv:"},
         Damage{"unterminated quote", [](std::string s) { return replace_first(s, ",value,", ",\"value,"); }, "r.csv:2:"},
         Damage{"empty file", [](std::string) { return std::string(); }, "r.csv: empty results file"}));

@@ -104,9 +104,9 @@ TEST_F(SweepRunner, RowsAreTheBatchTrainersResults) {
     EXPECT_EQ(f[4], "value");
     EXPECT_EQ(f[5], "4");
     EXPECT_EQ(std::stod(f[9]), direct[i].greedy_rate) << "learner " << i;
-    EXPECT_EQ(f[7] == "1", direct[i].converged);
-    if (direct[i].converged) {
-      EXPECT_EQ(std::stol(f[8]), direct[i].iterations);
+    EXPECT_EQ(f[7] == "1", direct[i].periodic);
+    if (direct[i].periodic) {
+      EXPECT_EQ(std::stol(f[8]), direct[i].periodic_iterations);
     }
     EXPECT_EQ(std::stol(f[12]), direct[i].learning_hits);
   }

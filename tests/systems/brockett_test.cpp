@@ -119,15 +119,15 @@ TEST(Brockett, DefaultModeLearnsAGoodPolicy) {
   LearnerBatch one({make_brockett_problem(BrockettSetup{}, 1, testing::brockett())}, {LearnerParams{}}, {1});
   AnalyticIntegrator integ;
   train(one, integ);
-  EXPECT_TRUE(one.results[0].converged);
+  EXPECT_TRUE(one.results[0].periodic);
   EXPECT_GT(one.results[0].greedy_rate, 0.8);
 
   LearnerBatch b = testing::brockett_batch(8, 4, 32);
   train(b, integ);
   double mean = 0;
   for (const LaneResult& r : b.results) {
-    EXPECT_FALSE(r.failed) << r.failure;
-    EXPECT_TRUE(r.converged) << "seed " << r.seed;
+    EXPECT_FALSE(r.failed()) << r.failure;
+    EXPECT_TRUE(r.periodic) << "seed " << r.seed;
     EXPECT_GT(r.greedy_rate, 0.6) << "seed " << r.seed;
     EXPECT_LE(r.greedy_rate, brockett_upper_bound());
     mean += r.greedy_rate / 8;

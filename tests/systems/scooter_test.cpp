@@ -455,8 +455,8 @@ void expect_learns(int direction) {
   BatchedDopriIntegrator dp;
   train(b, dp);
   for (const LaneResult& r : b.results) {
-    EXPECT_FALSE(r.failed) << r.failure;
-    EXPECT_TRUE(r.converged) << r.seed;
+    EXPECT_FALSE(r.failed()) << r.failure;
+    EXPECT_TRUE(r.periodic) << r.seed;
     EXPECT_GT(r.greedy_rate, 0.25 * hand) << r.seed;
   }
 }

@@ -17,6 +17,7 @@
 #include "hybridlearn/core/aligned.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
+#include "hybridlearn/core/result.hpp"
 #include "hybridlearn/core/rng.hpp"
 
 namespace hybridlearn {
@@ -26,39 +27,6 @@ namespace hybridlearn {
 // evaluates its greedy policy) or a snapshot (TrainControl); train() then returns it to
 // resume_phase. Not active.
 enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed, paused };
-
-// What a lane reports when it is finished. Written into a preallocated slot per lane.
-struct LaneResult {
-  std::uint64_t seed = 0;
-  bool converged = false;
-  long iterations = -1;        // hits up to the start of the converged exploit streak (-1: not converged)
-  long learning_hits = 0;      // hits spent learning (including post-convergence learning)
-  long explore_hits = 0;
-  double greedy_rate = 0.0;    // long-run reward rate of the final greedy policy, boundaries frozen
-  double sim_time = 0.0;       // simulated time at the end
-  long integrator_steps = 0;
-  long rhs_evals = 0;
-  long corner_fallbacks = 0;   // hits where no valid controller pointed inward at every nearby face
-  long tune_trials = 0;        // cycle tuning: parameter moves measured
-  long tune_accepted = 0;      // ... and kept
-  double tune_rate = 0.0;      // the last kept cycle rate the tuning measured (0: no tuning)
-  long tune_start = -1;        // learning hit at which tuning began (-1: never)
-  // The second convergence notion, beside the periodic one above (docs/algorithm.md, "Steady"):
-  // two consecutive windows of converge_window learning hits that barely explore and gain reward
-  // at the same positive rate. steady_iterations: the first hit of the first window (-1: never).
-  bool steady = false;
-  long steady_iterations = -1;
-  // Checkpoints (LearnerParams::checkpoint_hits > 0): the frozen greedy rate at learning hits
-  // checkpoint_hits, 2 checkpoint_hits, ... (a failed evaluation: NaN), and hits_to_target, the
-  // first of them from which every later one and greedy_rate reach target_rate (-1: never, or
-  // no checkpoints). Counted in learning hits, tuning hits included.
-  std::vector<double> checkpoint_rates;
-  long hits_to_target = -1;
-  bool failed = false;
-  bool finished = false;       // set by train_parallel when the learner ran (false: cancelled before it started)
-  double wall_time = 0.0;      // seconds of wall time of the batch this learner ran in (set by train_parallel)
-  std::string failure;         // why the lane failed (empty when it did not)
-};
 
 struct BatchShape {
   int n_internal = 0, n_external = 0, n_input = 0, n_params = 0;
@@ -242,8 +210,8 @@ class LearnerBatch {
   // Returns false when some boundary has no valid controller.
   bool rebuild_caches(int lane);
 
-  // Copies the lane's statistics into its result slot (all but greedy_rate, failure and the
-  // checkpoint fields).
+  // Copies the lane's statistics into its result slot (all but greedy_rate, failure, the
+  // evaluations' fields and those the drivers set: pct_*, wall_s, finished).
   void fill_result(int lane);
   // A new batch of copies of the listed lanes, every buffer and parameter as it is now (lane c of
   // the copy = lanes[c]): a checkpoint evaluates such a copy while the original waits.

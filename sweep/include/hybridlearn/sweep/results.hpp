@@ -1,17 +1,12 @@
 #pragma once
 // results.csv of a sweep: one row per learner, sorted by learner index.
 //
-//   learner,point,trial,seed,<one column per grid key>,status,periodic,periodic_iterations,
-//   greedy_rate,pct_reference,pct_bound,learning_hits,explore_hits,sim_time,integrator_steps,
-//   rhs_evals,corner_fallbacks,steady,steady_iterations,hits_to_target[,wall_s],failure
+//   learner,point,trial,seed,<one column per grid key>,<the other result columns>
 //
-// status is ok or failed; periodic / steady are the two convergence notions (docs/algorithm.md)
-// and their _iterations are empty when not reached; hits_to_target is empty without checkpoints
-// (learner.checkpoint_hits) or when the target was not held to the end; pct_reference / pct_bound are
-// 100 * greedy_rate over the system's first / second reference rate (empty when it has none);
-// wall_s is the wall time of the batch the learner ran in (shared by its lanes); failure is the
-// reason a failed lane gives (CSV-quoted). Numbers are printed with 17 significant digits, so a
-// row read back and written again is byte-identical.
+// The result columns, their order, kinds, empty cells and meanings are the list in
+// core/result.hpp (HYBRIDLEARN_RESULT_FIELDS; `hybridlearn help columns` prints it, and
+// docs/sweeps.md's table is that output). Numbers are printed with 17 significant digits, so a row
+// read back and written again is byte-identical.
 #include <cstdint>
 #include <map>
 #include <string>
@@ -22,12 +17,20 @@
 
 namespace hybridlearn {
 
+// The columns as a markdown table (`hybridlearn help columns`, docs/sweeps.md).
+std::string results_markdown();
 std::vector<std::string> results_columns(const std::vector<std::string>& coord_names, bool wall_time);
 std::string results_header(const std::vector<std::string>& coord_names, bool wall_time);  // no newline
 
-// One row (with its newline) for learner `learner`.
+// pct_reference / pct_bound: 100 greedy_rate over the system's first / second reference rate
+// (NaN, an empty cell, when it has none or the learner failed).
+void set_percentages(LaneResult& r, const std::vector<ReferenceRate>& refs);
+// One row (with its newline) for learner `learner` (set_percentages first).
 std::string format_result_row(int learner, int point, int trial, const std::vector<std::string>& coords,
-                              const LaneResult& r, const std::vector<ReferenceRate>& refs, bool wall_time);
+                              const LaneResult& r, bool wall_time);
+// A row's fields (split_csv_line) back into the result: checked against every column's kind.
+// Throws Error naming the column.
+LaneResult parse_result_row(const std::vector<std::string>& fields, std::size_t coord_count, bool wall_time);
 
 // Splits one CSV line (RFC 4180 quoting, no embedded newlines). Throws Error on a bad quote.
 std::vector<std::string> split_csv_line(const std::string& line);
