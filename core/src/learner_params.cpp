@@ -10,42 +10,77 @@
 
 namespace hybridlearn {
 
+namespace {
+
+// oriented and adaptive: value, then the cycle tuning (adaptive also tunes controller directions).
+void apply_tuning_mode(LearnerParams& p, bool controllers) {
+  p.exploration = ExplorationRule::value;
+  p.step = BoundaryStep::local;
+  p.tune_offsets = true;
+  p.learn_orientation = true;
+  p.learn_controllers = controllers;
+  // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner. An explicit
+  // sigma_th2 is applied after the mode (resolve_learner_params), so it still wins.
+  p.sigma_th2 = 0.05 * 0.05;
+}
+
+// The modes, each once: its name and the bundle of readings it applies (learner_params.hpp).
+struct Mode {
+  const char* name;
+  void (*apply)(LearnerParams&);
+};
+
+const std::vector<Mode>& modes() {
+  static const std::vector<Mode> list = {
+      {"value",
+       [](LearnerParams& p) {
+         p.exploration = ExplorationRule::value;
+         p.step = BoundaryStep::local;
+       }},
+      {"literal",
+       [](LearnerParams& p) {
+         p.exploration = ExplorationRule::per_pair;
+         p.step = BoundaryStep::literal;
+       }},
+      {"oriented", [](LearnerParams& p) { apply_tuning_mode(p, false); }},
+      {"adaptive", [](LearnerParams& p) { apply_tuning_mode(p, true); }},
+      // value, made to stop exploring on systems with hundreds of controllers and noisy segment
+      // rewards (the serpent; docs/algorithm.md, "Mode steady"): Q averages its targets, a pair
+      // counts as tried after 2 updates, and a state explores at most 300 times.
+      {"steady",
+       [](LearnerParams& p) {
+         p.exploration = ExplorationRule::value;
+         p.step = BoundaryStep::local;
+         p.alpha_decay = 0.3;
+         p.sigma_n2 = 2;
+         p.sigma_th2 = 0.1 * 0.1;
+         p.max_state_explorations = 300;
+       }},
+  };
+  return list;
+}
+
+}  // namespace
+
 const std::vector<std::string>& learner_modes() {
-  static const std::vector<std::string> modes = {"value", "literal", "oriented", "adaptive", "steady"};
-  return modes;
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const Mode& m : modes()) n.emplace_back(m.name);
+    return n;
+  }();
+  return names;
 }
 
 LearnerParams apply_mode(LearnerParams p, std::string_view mode) {
-  if (mode == "value") {
-    p.exploration = ExplorationRule::value;
-    p.step = BoundaryStep::local;
-  } else if (mode == "literal") {
-    p.exploration = ExplorationRule::per_pair;
-    p.step = BoundaryStep::literal;
-  } else if (mode == "oriented" || mode == "adaptive") {
-    p.exploration = ExplorationRule::value;
-    p.step = BoundaryStep::local;
-    p.tune_offsets = true;
-    p.learn_orientation = true;
-    p.learn_controllers = mode == "adaptive";
-    // The tuning repairs the cycle afterwards, so the discrete phase may stop sooner. An explicit
-    // sigma_th2 is applied after the mode (resolve_learner_params), so it still wins.
-    p.sigma_th2 = 0.05 * 0.05;
-  } else if (mode == "steady") {
-    // value, made to stop exploring on systems with hundreds of controllers and noisy segment
-    // rewards (the serpent; docs/algorithm.md, "Mode steady"): Q averages its targets, a pair
-    // counts as tried after 2 updates, and a state explores at most 300 times.
-    p.exploration = ExplorationRule::value;
-    p.step = BoundaryStep::local;
-    p.alpha_decay = 0.3;
-    p.sigma_n2 = 2;
-    p.sigma_th2 = 0.1 * 0.1;
-    p.max_state_explorations = 300;
-  } else {
-    throw ValidationError("mode", "unknown mode '" + std::string(mode) +
-                                      "' (expected value, literal, oriented, adaptive or steady)");
+  std::string names;
+  for (const Mode& m : modes()) {
+    if (mode == m.name) {
+      m.apply(p);
+      return p;
+    }
+    names += (names.empty() ? "" : ", ") + std::string(m.name);
   }
-  return p;
+  throw ValidationError("mode", "unknown mode '" + std::string(mode) + "' (expected one of " + names + ")");
 }
 
 std::string_view to_string(ExplorationRule r) { return r == ExplorationRule::value ? "value" : "per-pair"; }

@@ -10,10 +10,41 @@
 
 namespace hybridlearn {
 
+namespace {
+
+// The integrators, each once: its name and how a factory is made from a spec.
+struct IntegratorEntry {
+  const char* name;
+  IntegratorFactory (*make)(const IntegratorSpec&);
+};
+
+const std::vector<IntegratorEntry>& integrators() {
+  static const std::vector<IntegratorEntry> list = {
+      {"analytic", [](const IntegratorSpec&) -> IntegratorFactory { return [] { return std::make_unique<AnalyticIntegrator>(); }; }},
+      {"dopri",
+       [](const IntegratorSpec& spec) -> IntegratorFactory {
+         DopriOptions d;
+         if (spec.rtol > 0) d.rtol = spec.rtol;
+         if (spec.atol > 0) d.atol = spec.atol;
+         return [d] { return std::make_unique<BatchedDopriIntegrator>(d); };
+       }},
+      {"cvode",
+       [](const IntegratorSpec& spec) -> IntegratorFactory {
+         CvodeOptions co;
+         if (spec.rtol > 0) co.rtol = spec.rtol;
+         if (spec.atol > 0) co.atol = spec.atol;
+         return [co] { return std::make_unique<CvodeIntegrator>(co); };
+       }},
+  };
+  return list;
+}
+
+}  // namespace
+
 const std::vector<KeySpec>& integrator_keys() {
   static const std::vector<KeySpec> keys = [] {
     KeySpec name{"name", KeyType::choice};
-    name.choices = {"analytic", "dopri", "cvode"};
+    for (const IntegratorEntry& e : integrators()) name.choices.emplace_back(e.name);
     name.default_text = "the system's (analytic for Brockett, else dopri)";
     name.doc = "exact segments (closed-form flows), batched Dormand-Prince, or SUNDIALS CVODE";
     KeySpec rtol{"rtol", KeyType::real, 0, std::numeric_limits<double>::infinity(), true};
@@ -39,20 +70,10 @@ void check_integrator(const IntegratorSpec& spec, const HybridSystem& system) {
 }
 
 IntegratorFactory make_integrator_factory(const IntegratorSpec& spec) {
-  if (spec.name == "analytic") return [] { return std::make_unique<AnalyticIntegrator>(); };
-  if (spec.name == "cvode") {
-    CvodeOptions co;
-    if (spec.rtol > 0) co.rtol = spec.rtol;
-    if (spec.atol > 0) co.atol = spec.atol;
-    return [co] { return std::make_unique<CvodeIntegrator>(co); };
-  }
-  if (spec.name == "dopri") {
-    DopriOptions d;
-    if (spec.rtol > 0) d.rtol = spec.rtol;
-    if (spec.atol > 0) d.atol = spec.atol;
-    return [d] { return std::make_unique<BatchedDopriIntegrator>(d); };
-  }
-  throw ValidationError("name", "unknown integrator '" + spec.name + "' (expected analytic, dopri or cvode)");
+  for (const IntegratorEntry& e : integrators())
+    if (spec.name == e.name) return e.make(spec);
+  check_value(integrator_keys()[0], KeyValue{spec.name});  // throws, naming the choices
+  throw ValidationError("name", "unknown integrator '" + spec.name + "'");
 }
 
 }  // namespace hybridlearn

@@ -30,11 +30,20 @@ int SystemKeys::count(const std::string& key) const {
 }
 
 namespace {
-constexpr std::size_t kBuiltIn = 3;  // the first entries of the list below
-std::vector<SystemDescriptor>& registry() {
-  static std::vector<SystemDescriptor> list = {brockett_descriptor(), serpent_descriptor(), scooter_descriptor()};
-  return list;
+// The built-in systems come first; `built_in` counts them, so nothing is kept in step by hand.
+struct Registry {
+  std::vector<SystemDescriptor> list;
+  std::size_t built_in = 0;
+};
+Registry& the_registry() {
+  static Registry r = [] {
+    Registry made{{brockett_descriptor(), serpent_descriptor(), scooter_descriptor()}};
+    made.built_in = made.list.size();
+    return made;
+  }();
+  return r;
 }
+std::vector<SystemDescriptor>& registry() { return the_registry().list; }
 }  // namespace
 
 const std::vector<SystemDescriptor>& system_registry() { return registry(); }
@@ -51,11 +60,12 @@ const SystemDescriptor& find_system(const std::string& name) {
 void register_system(SystemDescriptor descriptor, bool replace) {
   if (descriptor.name.empty() || !descriptor.build) throw ValidationError("name", "a system needs a name and a build function");
   auto& all = registry();
+  const std::size_t built_in = the_registry().built_in;
   for (std::size_t i = 0; i < all.size(); ++i) {
     if (all[i].name != descriptor.name) continue;
-    if (!replace || i < kBuiltIn)
+    if (!replace || i < built_in)
       throw ValidationError("name", "a system named '" + descriptor.name + "' is already registered" +
-                                        (i < kBuiltIn ? " (built in)" : ""));
+                                        (i < built_in ? " (built in)" : ""));
     all[i] = std::move(descriptor);
     return;
   }
