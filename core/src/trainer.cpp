@@ -60,8 +60,8 @@ struct TakeOver {  // around one task's chunks, on a worker
 std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
                                        const ParallelOptions& opt, TraceSink* trace) {
   if (src.count < 0) throw ValidationError("learners", "count must be >= 0");
-  if (opt.chunk_lanes < 1) throw ValidationError("--batch", "lanes per batch must be >= 1");
-  if (opt.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
+  if (opt.chunk_lanes < 1) throw ValidationError("batch", "lanes per batch must be >= 1");
+  if (opt.threads < 0) throw ValidationError("threads", "must be >= 0 (0 = all hardware threads)");
   std::vector<LaneResult> results(static_cast<std::size_t>(src.count));
   const int C = opt.chunk_lanes;
   // Chunk boundaries: every C learners, and wherever the group changes.

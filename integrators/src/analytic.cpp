@@ -10,7 +10,7 @@ namespace hybridlearn {
 void AnalyticIntegrator::begin(const LearnerBatch& b) {
   const HybridSystem& sys = b.system();
   if (!sys.has_closed_form() || !sys.internal_rate_is_input())
-    throw ValidationError("--integrator", "the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
+    throw ValidationError("integrator.name", "the analytic integrator needs a closed-form flow with f_I = u; system '" + std::string(sys.name()) +
                 "' has none (use --integrator cvode)");
   tau_.assign(static_cast<std::size_t>(b.stride()), 0.0);
   x1_.assign(static_cast<std::size_t>(b.shape().n_ode()) * b.stride(), 0.0);

@@ -12,6 +12,15 @@ namespace hybridlearn {
 
 namespace {
 
+// An adaptive integrator's factory: its options with the spec's tolerances (0: its defaults).
+template <class Integrator, class Options>
+IntegratorFactory with_tolerances(const IntegratorSpec& spec) {
+  Options o;
+  if (spec.rtol > 0) o.rtol = spec.rtol;
+  if (spec.atol > 0) o.atol = spec.atol;
+  return [o] { return std::make_unique<Integrator>(o); };
+}
+
 // The integrators, each once: its name and how a factory is made from a spec.
 struct IntegratorEntry {
   const char* name;
@@ -21,20 +30,8 @@ struct IntegratorEntry {
 const std::vector<IntegratorEntry>& integrators() {
   static const std::vector<IntegratorEntry> list = {
       {"analytic", [](const IntegratorSpec&) -> IntegratorFactory { return [] { return std::make_unique<AnalyticIntegrator>(); }; }},
-      {"dopri",
-       [](const IntegratorSpec& spec) -> IntegratorFactory {
-         DopriOptions d;
-         if (spec.rtol > 0) d.rtol = spec.rtol;
-         if (spec.atol > 0) d.atol = spec.atol;
-         return [d] { return std::make_unique<BatchedDopriIntegrator>(d); };
-       }},
-      {"cvode",
-       [](const IntegratorSpec& spec) -> IntegratorFactory {
-         CvodeOptions co;
-         if (spec.rtol > 0) co.rtol = spec.rtol;
-         if (spec.atol > 0) co.atol = spec.atol;
-         return [co] { return std::make_unique<CvodeIntegrator>(co); };
-       }},
+      {"dopri", with_tolerances<BatchedDopriIntegrator, DopriOptions>},
+      {"cvode", with_tolerances<CvodeIntegrator, CvodeOptions>},
   };
   return list;
 }

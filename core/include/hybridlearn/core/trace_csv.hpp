@@ -10,7 +10,7 @@ namespace hybridlearn {
 class CsvTrace final : public TraceSink {
  public:
   // Opens `path` for writing; throws ValidationError(culprit, ...) when it cannot.
-  CsvTrace(const std::string& path, int lane, const std::string& culprit = "--trace");
+  CsvTrace(const std::string& path, int lane, const std::string& culprit = "trace");
   ~CsvTrace() override;
   CsvTrace(const CsvTrace&) = delete;
   CsvTrace& operator=(const CsvTrace&) = delete;
