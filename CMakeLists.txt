@@ -40,9 +40,10 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   target_compile_options(hybridlearn_warnings INTERFACE -Wno-restrict)
 endif()
 
-# One static library per layer; each sees only its own headers and those of the layers below it,
-# so an include against the direction core -> kernels -> integrators -> systems -> sweep/robot -> cli
-# fails to build (tests/layers checks that it does).
+# One static library per layer; each sees only its own headers and those of the layers it links,
+# so an include against the graph fails to build (tests/layers checks that it does):
+#   base -> core -> integrators -> drivers (the only one with TBB) -> sweep -> cli
+#   base -> kernels -> systems (and core) -> sweep, robot -> cli
 # -fopenmp-simd: honour '#pragma omp simd' in the lane kernels without an OpenMP runtime.
 # -ffp-contract=off: g++ would otherwise fuse a*b+c in some places and not others, so a lane's
 #   numbers could depend on whether the vector body or a scalar remainder computed it; the kernels
@@ -60,10 +61,12 @@ function(hybridlearn_layer name dir)
   set_target_properties(hybridlearn_${name} PROPERTIES EXPORT_NAME ${name})
 endfunction()
 
-hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
+hybridlearn_layer(base base SOURCES base/src/simd_target.cpp)
+hybridlearn_layer(core core PUBLIC hybridlearn_base Eigen3::Eigen SOURCES
   core/src/batch.cpp
   core/src/batch_io.cpp
   core/src/boundary_set.cpp
+  core/src/corner_rule.cpp
   core/src/flights.cpp
   core/src/controller_set.cpp
   core/src/guards.cpp
@@ -73,14 +76,11 @@ hybridlearn_layer(core core PUBLIC Eigen3::Eigen PRIVATE TBB::tbb SOURCES
   core/src/polytope.cpp
   core/src/problem.cpp
   core/src/result.cpp
+  core/src/run_control.cpp
   core/src/schema.cpp
-  core/src/simd_target.cpp
   core/src/simulator.cpp
-  core/src/trace_csv.cpp
-  core/src/trainer.cpp
-  core/src/policy_search.cpp
   core/src/tuning.cpp)
-hybridlearn_layer(kernels kernels PUBLIC hybridlearn_core SOURCES
+hybridlearn_layer(kernels kernels PUBLIC hybridlearn_base SOURCES
   kernels/src/brockett.cpp
   kernels/src/serpent.cpp
   kernels/src/sincos.cpp)
@@ -92,7 +92,12 @@ hybridlearn_layer(integrators integrators PUBLIC hybridlearn_core
   integrators/src/dopri.cpp
   integrators/src/dopri_lanes.cpp
   integrators/src/factory.cpp)
-# Runtime SIMD dispatch (core/include/hybridlearn/core/simd_target.hpp): the hot lane kernels once
+# The drivers (many learners across TBB tasks): the only layer that takes TBB.
+hybridlearn_layer(drivers drivers PUBLIC hybridlearn_integrators PRIVATE TBB::tbb SOURCES
+  drivers/src/chunk_loop.cpp
+  drivers/src/policy_search.cpp
+  drivers/src/trainer.cpp)
+# Runtime SIMD dispatch (core/include/hybridlearn/base/simd_target.hpp): the hot lane kernels once
 # more per x86-64 level, each file with its own -march; the rest of the build stays portable.
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
   foreach(level 3 4)
@@ -104,7 +109,7 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
                                 PROPERTIES COMPILE_OPTIONS "-march=x86-64-v${level}")
   endforeach()
 else()
-  target_compile_definitions(hybridlearn_core PUBLIC HYBRIDLEARN_NO_X86_TARGETS)
+  target_compile_definitions(hybridlearn_base PUBLIC HYBRIDLEARN_NO_X86_TARGETS)
 endif()
 # The flight estimates select between products: without -fno-trapping-math GCC will not compute
 # a product it might not need (it could raise a flag), and the loop stays scalar. Results are
@@ -112,21 +117,22 @@ endif()
 set_property(SOURCE core/src/flights.cpp core/src/flights_x86_64_v3.cpp core/src/flights_x86_64_v4.cpp
              APPEND PROPERTY COMPILE_OPTIONS -fno-trapping-math)
 if(HYBRIDLEARN_NATIVE)
-  target_compile_definitions(hybridlearn_core PRIVATE HYBRIDLEARN_NATIVE_BUILD)
+  target_compile_definitions(hybridlearn_base PRIVATE HYBRIDLEARN_NATIVE_BUILD)
 endif()
-hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels hybridlearn_integrators SOURCES
+hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels SOURCES
   systems/src/brockett.cpp
   systems/src/scooter.cpp
   systems/src/registry.cpp
   systems/src/serpent.cpp
   systems/src/serpent_library.cpp)
-hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems PRIVATE TBB::tbb tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
+hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems hybridlearn_drivers PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
   sweep/src/config.cpp
   sweep/src/point.cpp
   sweep/src/replay.cpp
   sweep/src/results.cpp
   sweep/src/runner.cpp
-  sweep/src/snapshots.cpp)
+  sweep/src/snapshots.cpp
+  sweep/src/trace_csv.cpp)
 hybridlearn_layer(robot robot PUBLIC hybridlearn_systems SOURCES
   robot/src/emulator.cpp
   robot/src/protocol.cpp
@@ -137,8 +143,8 @@ hybridlearn_layer(robot robot PUBLIC hybridlearn_systems SOURCES
 add_library(hybridlearn INTERFACE)
 add_library(hybridlearn::hybridlearn ALIAS hybridlearn)
 target_link_libraries(hybridlearn INTERFACE hybridlearn_sweep hybridlearn_robot)
-set(HYBRIDLEARN_LAYERS hybridlearn_core hybridlearn_kernels hybridlearn_integrators hybridlearn_systems
-    hybridlearn_sweep hybridlearn_robot)
+set(HYBRIDLEARN_LAYERS hybridlearn_base hybridlearn_core hybridlearn_kernels hybridlearn_integrators hybridlearn_drivers
+    hybridlearn_systems hybridlearn_sweep hybridlearn_robot)
 # Recorded in a sweep's manifest.json (the commit at configure time).
 execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
                 OUTPUT_VARIABLE HYBRIDLEARN_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
@@ -250,13 +256,14 @@ endif()
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set(HL_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/hybridlearn)
-get_target_property(HL_TYPE hybridlearn_core TYPE)
+get_target_property(HL_TYPE hybridlearn_base TYPE)
 string(COMPARE EQUAL "${HL_TYPE}" STATIC_LIBRARY HYBRIDLEARN_STATIC)  # hybridlearnConfig.cmake.in
 install(TARGETS hybridlearn ${HYBRIDLEARN_LAYERS} EXPORT hybridlearnTargets)
 # $ORIGIN: an installed CLI finds a shared libhybridlearn (-DBUILD_SHARED_LIBS=ON) beside it.
 set_target_properties(hybridlearn_cli PROPERTIES INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
 install(TARGETS hybridlearn_cli)
-install(DIRECTORY core/include/ kernels/include/ integrators/include/ systems/include/ sweep/include/ robot/include/
+install(DIRECTORY base/include/ core/include/ kernels/include/ integrators/include/ drivers/include/ systems/include/
+        sweep/include/ robot/include/
         TYPE INCLUDE)
 install(EXPORT hybridlearnTargets NAMESPACE hybridlearn:: DESTINATION ${HL_CMAKE_DIR})
 configure_package_config_file(core/cmake/hybridlearnConfig.cmake.in hybridlearnConfig.cmake

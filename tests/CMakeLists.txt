@@ -6,11 +6,11 @@ add_executable(hybridlearn_tests
   core/controller_set_test.cpp
   core/learner_test.cpp
   core/polytope_test.cpp
-  core/rng_test.cpp
+  base/rng_test.cpp
   core/schema_test.cpp
-  core/simd_target_test.cpp
+  base/simd_target_test.cpp
   core/steady_test.cpp
-  core/policy_search_test.cpp
+  drivers/policy_search_test.cpp
   systems/registry_test.cpp
   systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp
@@ -20,7 +20,7 @@ add_executable(hybridlearn_tests
   integrators/simulator_test.cpp
   integrators/checkpoint_test.cpp
   integrators/snapshot_test.cpp
-  core/trainer_test.cpp
+  drivers/trainer_test.cpp
   systems/serpent_test.cpp
   core/tuning_test.cpp
   kernels/serpent_kernel_test.cpp
@@ -152,20 +152,29 @@ cli_test(sweep_resume_log "hybridlearn sweep: 12/12 learners done \\(12 resumed\
          sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml --out ${CMAKE_CURRENT_BINARY_DIR}/sweep_smoke --resume)
 set_tests_properties(cli.sweep_resume_log PROPERTIES FIXTURES_REQUIRED sweep_smoke_dir)
 
-# The layers are one-way: a translation unit of a lower layer that includes a higher layer's header
-# does not build (WILL_FAIL), while the same include from above does (the control).
-foreach(probe core_includes_systems:core systems_includes_sweep:systems sweep_includes_systems:sweep)
+# The layers are one-way (CMakeLists.txt): a translation unit of a layer that includes the header
+# of a layer it does not link does not build (WILL_FAIL); the controls, the same includes from a
+# layer that does link them, build. Each probe is tests/layers/<name>.cpp, built against <layer>.
+set(layer_probes
+  base_includes_core:base:fails kernels_includes_core:kernels:fails core_includes_kernels:core:fails
+  core_includes_integrators:core:fails core_includes_systems:core:fails integrators_includes_kernels:integrators:fails
+  integrators_includes_drivers:integrators:fails systems_includes_integrators:systems:fails
+  systems_includes_drivers:systems:fails systems_includes_sweep:systems:fails robot_includes_drivers:robot:fails
+  drivers_includes_integrators:drivers:builds sweep_includes_systems:sweep:builds)
+foreach(probe ${layer_probes})
   string(REPLACE ":" ";" probe ${probe})
   list(GET probe 0 file)
   list(GET probe 1 layer)
+  list(GET probe 2 expect)
   add_library(layer_probe_${file} OBJECT EXCLUDE_FROM_ALL layers/${file}.cpp)
   target_link_libraries(layer_probe_${file} PRIVATE hybridlearn_${layer})
   add_test(NAME layers.${file} COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target layer_probe_${file})
+  # Serial: each runs ninja in this build tree, which must not run twice at once.
+  set_tests_properties(layers.${file} PROPERTIES RUN_SERIAL TRUE)
+  if(expect STREQUAL "fails")
+    set_tests_properties(layers.${file} PROPERTIES WILL_FAIL TRUE)
+  endif()
 endforeach()
-set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep PROPERTIES WILL_FAIL TRUE)
-# Serial: each runs ninja in this build tree, which must not run twice at once.
-set_tests_properties(layers.core_includes_systems layers.systems_includes_sweep layers.sweep_includes_systems
-                     PROPERTIES RUN_SERIAL TRUE)
 
 # train is a one-point sweep: identical rows for every system x mode (tests/cli/train_is_sweep.sh).
 add_test(NAME cli.train_is_sweep COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/train_is_sweep.sh ${HL}

@@ -10,7 +10,7 @@
 #include <ostream>
 #include <vector>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 

@@ -5,7 +5,7 @@
 #include <sstream>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/polytope.hpp"
 
 namespace hybridlearn {

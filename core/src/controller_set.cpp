@@ -3,10 +3,10 @@
 #include <cmath>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/hybrid_system.hpp"
 #include "hybridlearn/core/polytope.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 

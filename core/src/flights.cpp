@@ -2,7 +2,7 @@
 
 #include <limits>
 
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 
 #define HYBRIDLEARN_SIMD_NS simd_baseline
 #include "flights_blocks.inc"

@@ -6,29 +6,11 @@
 #include <sstream>
 #include <string>
 
-#include "hybridlearn/core/flights.hpp"
 #include "hybridlearn/core/tuning.hpp"
 
 namespace hybridlearn {
 
 namespace {
-
-// Calls f(a) for every controller a whose bit is set in the `words` words at bits[w * stride].
-template <class F>
-void for_each_bit(const std::uint64_t* bits, std::size_t stride, int words, F&& f) {
-  for (int w = 0; w < words; ++w) {
-    std::uint64_t m = bits[static_cast<std::size_t>(w) * stride];
-    while (m) {
-      f(w * 64 + __builtin_ctzll(m));
-      m &= m - 1;
-    }
-  }
-}
-
-// Controller a's exact flight from the lane's state to its next crossing (x_I moves linearly).
-double exact_flight(const LearnerBatch& b, int lane, int a) {
-  return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
-}
 
 std::string fmt(double v) {
   std::ostringstream o;
@@ -39,212 +21,11 @@ std::string fmt(double v) {
 
 }  // namespace
 
-// The controllers that may follow a hit of boundary state s: E(s), narrowed at a corner to those
-// that point inward at every face the state is within corner_eps of (our rule against Zeno
-// traps: a segment then lasts at least corner_eps / |d . f|, so time cannot stall). Result:
-// allowed_bits_ (a bitset over controllers); allowed_full_ when it is all of E(s).
-void Learner::allowed_controllers(LearnerBatch& b, int lane, int s) {
-  const int eta = b.shape().eta, words = b.shape().words();
-  near_faces_.clear();
-  guards_.resize(static_cast<std::size_t>(eta));
-  lane_guards(b, lane, &b.x[b.at(0, lane)], static_cast<std::size_t>(b.stride()), guards_.data());
-  const double eps = b.corner_eps[static_cast<std::size_t>(lane)];
-  for (int i = 0; i < eta; ++i)
-    if (i == s - 1 || guards_[static_cast<std::size_t>(i)] >= -eps) near_faces_.push_back(i);
-  allowed_bits_.resize(static_cast<std::size_t>(words));
-  for (int w = 0; w < words; ++w) allowed_bits_[static_cast<std::size_t>(w)] = b.valid_bits[b.at(s * words + w, lane)];
-  allowed_full_ = true;
-  const bool corner = near_faces_.size() > (s > 0 ? 1u : 0u);
-  if (!corner) return;
-  allowed_full_ = false;
-  if (b.system().internal_rate_is_input() && corner_by_bitsets(b, lane, s)) return;
-  corner_by_rates(b, lane, s);
-}
-
-namespace {
-// A guard this close to 0 means the state is on the face.
-double touch_distance(const LearnerBatch& b, int lane) { return 1e-9 * b.corner_eps[static_cast<std::size_t>(lane)] + 1e-12; }
-}  // namespace
-
-// f_I = u: E(s) AND "inward at face j" for every other face the state is near, a few word ANDs;
-// else the same for the faces it touches. Returns false when neither leaves a controller.
-bool Learner::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
-  const int words = b.shape().words();
-  const double touch = touch_distance(b, lane);
-  for (bool touched_only : {false, true}) {
-    std::uint64_t any = 0;
-    for (int w = 0; w < words; ++w) {
-      std::uint64_t m = b.valid_bits[b.at(s * words + w, lane)];
-      for (int i : near_faces_)
-        if (i != s - 1 && (!touched_only || guards_[static_cast<std::size_t>(i)] >= -touch))
-          m &= b.inward_bits[b.at(i * words + w, lane)];
-      allowed_bits_[static_cast<std::size_t>(w)] = m;
-      any |= m;
-    }
-    if (!any) continue;
-    if (touched_only) keep_long_flights(b, lane);
-    return true;
-  }
-  return false;
-}
-
-// The touched-faces fallback (counted): of its controllers keep those whose flight to the next
-// crossing is at least half the longest any of them has (x_I moves linearly, so the time is
-// exact): the fallback may not point inward at every near face, but it must not make a vanishing
-// segment. Every decision is that of the exact flights (first_crossing): with axis-aligned faces
-// the flights are estimated (core/flights.hpp) and computed exactly only where an estimate's
-// error interval straddles the longest flight or half of it.
-void Learner::keep_long_flights(LearnerBatch& b, int lane) {
-  ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-  const int words = b.shape().words();
-  const bool estimated = !b.axis_index().empty();
-  const double longest_at_least = estimated ? estimate_flights(b, lane) : exact_flights(b, lane);
-  const double tol = estimated ? kFlightEstimateTolerance : 0.0;
-  auto exact = [&](int a) { return tol > 0.0 ? exact_flight(b, lane, a) : flights_[static_cast<std::size_t>(a)]; };
-  const double* t = flights_.data();
-  // The longest flight: exactly only if some controller's keep/drop needs it. Bounds first.
-  const double cut = longest_at_least * (1.0 - tol);
-  double longest = -1.0;  // unknown
-  auto exact_longest = [&] {
-    if (longest >= 0.0) return longest;
-    longest = 0.0;
-    for (int w = 0; w < words; ++w)
-      for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
-        const int a = w * 64 + __builtin_ctzll(m);
-        if (t[a] * (1.0 + tol) >= cut) longest = std::max(longest, exact(a));
-      }
-    return longest;
-  };
-  // Half the longest lies in [half_lo, half_hi] (one point for exact flights).
-  const double half_lo = 0.5 * cut, half_hi = 0.5 * longest_at_least * (1.0 + tol);
-  for (int w = 0; w < words; ++w) {
-    std::uint64_t& bits = allowed_bits_[static_cast<std::size_t>(w)];
-    for (std::uint64_t m = bits; m; m &= m - 1) {
-      const int a = w * 64 + __builtin_ctzll(m);
-      bool keep;
-      if (t[a] * (1.0 - tol) >= half_hi) keep = true;
-      else if (t[a] * (1.0 + tol) < half_lo) keep = false;
-      else keep = exact(a) >= 0.5 * exact_longest();
-      if (!keep) bits &= ~(std::uint64_t{1} << (a % 64));
-    }
-  }
-}
-
-// General faces: flights_[a] = the exact flight of every allowed a. Returns the longest.
-double Learner::exact_flights(LearnerBatch& b, int lane) {
-  flights_.resize(static_cast<std::size_t>(b.shape().k));
-  double longest = 0.0;
-  for_each_bit(allowed_bits_.data(), 1, b.shape().words(), [&](int a) {
-    const double t = exact_flight(b, lane, a);
-    flights_[static_cast<std::size_t>(a)] = t;
-    longest = std::max(longest, t);
-  });
-  return longest;
-}
-
-// Axis-aligned faces and f_I = u: flights_[a] for every allowed a, within kFlightEstimateTolerance
-// of its exact flight (exact where an estimate cannot be bounded: flight_exact, or outside the
-// accepted range). Returns the largest of them. Uses the guards allowed_controllers computed at
-// this state (guards_: the same g_i first_crossing computes).
-double Learner::estimate_flights(LearnerBatch& b, int lane) {
-  const BatchShape& sh = b.shape();
-  const int nI = sh.n_internal, k = sh.k;
-  // Room ahead along each axis: [0, nI) upward (+e_j faces), [nI, 2 nI) downward; the nearest face.
-  rooms_.assign(2 * static_cast<std::size_t>(nI), std::numeric_limits<double>::infinity());
-  for (int i = 0; i < sh.eta; ++i) {
-    const int j = b.axis_index()[static_cast<std::size_t>(i)];
-    double& room = rooms_[static_cast<std::size_t>(b.axis_sign()[static_cast<std::size_t>(i)] > 0.0 ? j : nI + j)];
-    room = std::min(room, -guards_[static_cast<std::size_t>(i)]);
-  }
-  room_f_.resize(rooms_.size());
-  for (std::size_t j = 0; j < rooms_.size(); ++j) room_f_[j] = flight_room(rooms_[j]);
-  estimate_.resize(static_cast<std::size_t>(k));
-  const float* recip = &b.flight_recip[static_cast<std::size_t>(lane) * static_cast<std::size_t>(k) * static_cast<std::size_t>(sh.n_input)];
-  axis_flight_estimates(nI, k, recip, room_f_.data(), room_f_.data() + nI, estimate_.data());
-  flights_.resize(static_cast<std::size_t>(k));
-  double longest = 0.0;
-  for (int w = 0; w < sh.words(); ++w) {
-    const std::uint64_t odd = b.flight_exact[b.at(w, lane)];
-    for (std::uint64_t m = allowed_bits_[static_cast<std::size_t>(w)]; m; m &= m - 1) {
-      const int a = w * 64 + __builtin_ctzll(m);
-      const float e = estimate_[static_cast<std::size_t>(a)];
-      double t = e;
-      if (((odd >> (a % 64)) & 1u) || !(e >= kFlightEstimateMin && e <= kFlightEstimateMax)) t = exact_flight(b, lane, a);
-      flights_[static_cast<std::size_t>(a)] = t;
-      longest = std::max(longest, t);
-    }
-  }
-  return longest;
-}
-
-// General flows, or no controller inward at every near face: the candidates' internal rates at
-// the current state decide.
-void Learner::corner_by_rates(LearnerBatch& b, int lane, int s) {
-  const BatchShape& sh = b.shape();
-  const int nI = sh.n_internal, words = sh.words();
-  std::vector<int> cand;
-  for_each_bit(&b.valid_bits[b.at(s * words, lane)], static_cast<std::size_t>(b.stride()), words,
-               [&](int a) { cand.push_back(a); });
-  const int nc = static_cast<int>(cand.size());
-  candidate_rates(b, lane, cand);
-  // Tier 1: inward at every face within corner_eps. Tier 2 (a counted fallback): inward at every
-  // face the state actually touches (guard within rounding of 0), so the segment cannot have zero
-  // length. Tier 3: the controller that points most inward at the worst touched face.
-  const double touch = touch_distance(b, lane);
-  std::vector<int> tier1, tier2;
-  int best = -1;
-  double best_margin = -std::numeric_limits<double>::infinity();
-  for (int c = 0; c < nc; ++c) {
-    double margin = std::numeric_limits<double>::infinity();        // min over near faces of -d.f
-    double touch_margin = std::numeric_limits<double>::infinity();  // min over touched faces
-    for (int i : near_faces_) {
-      double dg = 0.0;
-      for (int j = 0; j < nI; ++j)
-        dg += b.normals[b.at(i * nI + j, lane)] * gather_dx_[static_cast<std::size_t>(j) * nc + c];
-      margin = std::min(margin, -dg);
-      if (i == s - 1 || guards_[static_cast<std::size_t>(i)] >= -touch) touch_margin = std::min(touch_margin, -dg);
-    }
-    if (margin > 0.0) tier1.push_back(cand[c]);
-    if (touch_margin > 0.0) tier2.push_back(cand[c]);
-    if (touch_margin > best_margin) {
-      best_margin = touch_margin;
-      best = cand[c];
-    }
-  }
-  if (tier1.empty()) ++b.corner_fallbacks[static_cast<std::size_t>(lane)];
-  if (tier1.empty() && tier2.empty()) tier2.assign(1, best);
-  std::fill(allowed_bits_.begin(), allowed_bits_.end(), 0);
-  for (int a : tier1.empty() ? tier2 : tier1)
-    if (a >= 0) allowed_bits_[static_cast<std::size_t>(a / 64)] |= std::uint64_t{1} << (a % 64);
-}
-
-// dx/dt of each candidate controller at the lane's state, into gather_dx_ (n_ode x candidates).
-void Learner::candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand) {
-  const BatchShape& sh = b.shape();
-  const int nc = static_cast<int>(cand.size()), nI = sh.n_internal, m = sh.n_input, no = sh.n_ode();
-  gather_dx_.assign(static_cast<std::size_t>(no) * nc, 0.0);
-  if (b.system().internal_rate_is_input()) {
-    for (int c = 0; c < nc; ++c)
-      for (int j = 0; j < nI; ++j)
-        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
-    return;
-  }
-  gather_x_.resize(static_cast<std::size_t>(no) * nc);
-  gather_u_.resize(static_cast<std::size_t>(m) * nc);
-  gather_p_.assign(static_cast<std::size_t>(std::max(1, sh.n_params)) * nc, 0.0);
-  for (int c = 0; c < nc; ++c) {
-    for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nc + c] = b.x[b.at(j, lane)];
-    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
-    for (int j = 0; j < sh.n_params; ++j) gather_p_[static_cast<std::size_t>(j) * nc + c] = b.sys_params[b.at(j, lane)];
-  }
-  b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr, gather_dx_.data());
-}
-
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
   const LearnerParams& P = b.params(lane);
   const int k = b.shape().k, words = b.shape().words();
   const std::size_t S = static_cast<std::size_t>(b.stride());
-  allowed_controllers(b, lane, s);
+  corners_.allow(b, lane, s);
   Decision d;
   if (P.exploration == ExplorationRule::per_pair) {
     double mx = 0.0;
@@ -256,10 +37,10 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   }
   const bool exploit = !learning || d.sigma2 < P.sigma_th2 ||
                        (P.max_state_explorations > 0 && b.state_explores[b.at(s, lane)] >= P.max_state_explorations);
-  const std::uint64_t* allowed = allowed_bits_.data();
+  const std::uint64_t* allowed = corners_.allowed();
   if (exploit) {
     d.explore = false;
-    if (allowed_full_) {
+    if (corners_.all_of_e()) {
       d.xi = b.varg[b.at(s, lane)];
       return d;
     }
@@ -347,12 +128,11 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
   gather_x_.resize(static_cast<std::size_t>(no) * nh);
   gather_u_.resize(static_cast<std::size_t>(m) * nh);
   gather_p_.assign(static_cast<std::size_t>(std::max(1, np)) * nh, 0.0);
-  gather_dx_.resize(static_cast<std::size_t>(no) * nh);
+  rates_.resize(static_cast<std::size_t>(no) * nh);
   gather_lanes(b.x.data(), no, b.stride(), lanes, nh, gather_x_.data());
   gather_lanes(b.u.data(), m, b.stride(), lanes, nh, gather_u_.data());
   gather_lanes(b.sys_params.data(), np, b.stride(), lanes, nh, gather_p_.data());
-  b.system().flow(nh, nh, gather_x_.data(), gather_u_.data(), np ? gather_p_.data() : nullptr, gather_dx_.data());
-  rates_.swap(gather_dx_);  // process() may reuse the gather scratch at a corner
+  b.system().flow(nh, nh, gather_x_.data(), gather_u_.data(), np ? gather_p_.data() : nullptr, rates_.data());
   for (int c = 0; c < nh; ++c) process(b, lanes[static_cast<std::size_t>(c)], rates_.data() + c, static_cast<std::size_t>(nh));
 }
 
@@ -442,35 +222,6 @@ Learner::Learner(TraceSink* trace, const TrainControl* control)
   if (control_) saved();
 }
 
-void Learner::saved() {
-  pausing_ = false;
-  if (control_ && control_->interval_s > 0.0)
-    next_save_ = std::chrono::steady_clock::now() +
-                 std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(control_->interval_s));
-}
-
-namespace {
-void pause_lane(LearnerBatch& b, int lane) {
-  const auto L = static_cast<std::size_t>(lane);
-  if (b.phase[L] == LanePhase::paused || !b.active(lane)) return;
-  b.resume_phase[L] = b.phase[L];
-  b.phase[L] = LanePhase::paused;
-}
-}  // namespace
-
-// After a hit: a checkpoint (LearnerParams::checkpoint_hits) leaves the lane waiting, its next
-// segment chosen, until train() has evaluated a copy of it (the hit that ends learning is none:
-// the final evaluation measures that policy); a due snapshot pauses every lane at its next hit.
-void Learner::pause_at_hit(LearnerBatch& b, int lane) {
-  const auto L = static_cast<std::size_t>(lane);
-  const long every = b.params(lane).checkpoint_hits;
-  const LanePhase ph = b.phase[L];
-  if (every > 0 && b.hits[L] % every == 0 && (ph == LanePhase::learning || ph == LanePhase::tuning) && !b.checkpoint_due[L]) {
-    b.checkpoint_due[L] = 1;
-    pause_lane(b, lane);
-  }
-  if (pausing_) pause_lane(b, lane);
-}
 
 // On a copy of a paused lane: the frozen greedy evaluation from where the lane stands.
 void Learner::begin_frozen_evaluation(LearnerBatch& b, int lane) {
@@ -479,17 +230,6 @@ void Learner::begin_frozen_evaluation(LearnerBatch& b, int lane) {
   begin_segment(b, lane, b.beta[L], decide(b, lane, b.beta[L], false));
 }
 
-namespace {
-// hits_to_target's bookkeeping after one more evaluation at learning hit `hits`: target_since is
-// the first of the unbroken run of evaluations at >= target_rate that ends here (-1: none).
-long target_run(LearnerBatch& b, int lane, double rate) {
-  const auto L = static_cast<std::size_t>(lane);
-  std::int64_t& since = b.target_since[L];
-  if (!(rate >= b.params(lane).target_rate)) since = -1;
-  else if (since < 0) since = b.hits[L];
-  return since;
-}
-}  // namespace
 
 void Learner::start_evaluation(LearnerBatch& b, const Hit& h) {
   const auto L = static_cast<std::size_t>(h.lane);
@@ -668,62 +408,6 @@ bool Learner::start_tuning_if_due(LearnerBatch& b, const Hit& h, long n) {
   if (period == 0) return false;
   begin_tuning(b, h.lane, period);
   return true;
-}
-
-namespace {
-// The paused lanes' checkpoints: one batch of copies evaluates them all (the same integrator;
-// its per-lane state lives in the batch, so the originals resume exactly), and each original
-// records its rate.
-void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
-  LearnerBatch copy = b.clone_lanes(lanes);
-  Learner evaluator;
-  for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_frozen_evaluation(copy, c);
-  integrator.run(copy, evaluator);
-  for (int c = 0; c < copy.lanes(); ++c) {
-    const LaneResult& r = copy.results[static_cast<std::size_t>(c)];
-    const double rate = r.failed() ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
-    const int l = lanes[static_cast<std::size_t>(c)];
-    b.results[static_cast<std::size_t>(l)].checkpoint_rates.push_back(rate);
-    target_run(b, l, rate);
-  }
-}
-}  // namespace
-
-namespace {
-std::vector<int> lanes_where(const LearnerBatch& b, bool (*pred)(const LearnerBatch&, std::size_t)) {
-  std::vector<int> out;
-  for (int l = 0; l < b.lanes(); ++l)
-    if (pred(b, static_cast<std::size_t>(l))) out.push_back(l);
-  return out;
-}
-}  // namespace
-
-void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace, TrainControl* control) {
-  Learner learner(trace, control);
-  if (!control || !control->resumed) {
-    learner.start(batch);
-    integrator.run(batch, learner);
-  }
-  while (true) {  // the batch stands still: every lane paused or done
-    const std::vector<int> paused = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.phase[l] == LanePhase::paused; });
-    if (paused.empty()) return;
-    const std::vector<int> due = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.checkpoint_due[l] != 0; });
-    if (!due.empty()) evaluate_checkpoints(batch, due, integrator);
-    for (int l : due) batch.checkpoint_due[static_cast<std::size_t>(l)] = 0;
-    if (control && learner.pausing()) {
-      if (control->save) {
-        control->save(batch);
-        ++control->saves;
-      }
-      learner.saved();
-      if (control->now && control->now->load()) {
-        control->stopped = true;
-        return;
-      }
-    }
-    for (int l : paused) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
-    integrator.run(batch, learner);
-  }
 }
 
 }  // namespace hybridlearn

@@ -5,7 +5,7 @@
 #include <limits>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/hybrid_system.hpp"
 
 namespace hybridlearn {

@@ -7,7 +7,7 @@
 #include <set>
 #include <type_traits>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 namespace {

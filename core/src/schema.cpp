@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 namespace {

@@ -13,7 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <toml++/toml.h>
 
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 namespace {

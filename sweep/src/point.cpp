@@ -4,8 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/sweep/config.hpp"
 
 namespace hybridlearn {

@@ -5,7 +5,7 @@
 #include <memory>
 
 #include "hybridlearn/core/batch.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/serpent.hpp"
 

@@ -14,7 +14,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 namespace {

@@ -18,9 +18,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/trace_csv.hpp"
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/sweep/trace_csv.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 #include "hybridlearn/sweep/results.hpp"
 
 #ifndef HYBRIDLEARN_VERSION

@@ -10,7 +10,7 @@
 #include <sstream>
 
 #include "hybridlearn/core/batch_io.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/results.hpp"
 

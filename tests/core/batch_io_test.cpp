@@ -13,7 +13,7 @@
 #include <string>
 #include <type_traits>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "test_util.hpp"

@@ -7,7 +7,7 @@
 #include <random>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 namespace {

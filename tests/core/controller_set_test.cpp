@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/problem.hpp"
 #include "test_util.hpp"
 

@@ -9,7 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/integrators/dopri.hpp"

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <map>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "test_util.hpp"
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 namespace {

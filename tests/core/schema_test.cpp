@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/schema.hpp"
 #include "test_util.hpp"

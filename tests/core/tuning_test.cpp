@@ -8,9 +8,9 @@
 #include <cmath>
 #include <numbers>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "test_util.hpp"
 

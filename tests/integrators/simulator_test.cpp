@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/simulator.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"

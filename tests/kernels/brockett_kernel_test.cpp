@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include "hybridlearn/core/aligned.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/aligned.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 namespace {

@@ -9,7 +9,7 @@
 #include <numbers>
 #include <vector>
 
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 namespace {

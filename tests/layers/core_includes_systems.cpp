@@ -1,2 +1,2 @@
-// Must NOT compile: the core layer does not see the systems layer's headers (CMakeLists.txt).
+// Must NOT compile: the core layer does not link the layer of this header (CMakeLists.txt).
 #include "hybridlearn/systems/brockett.hpp"

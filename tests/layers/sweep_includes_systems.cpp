@@ -1,2 +1,2 @@
-// Must compile: the sweep layer sees the layers below it (the control for the two that must fail).
+// Must compile: the sweep layer links this header's layer (the control for the probes that must fail).
 #include "hybridlearn/systems/brockett.hpp"

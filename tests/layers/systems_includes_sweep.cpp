@@ -1,2 +1,2 @@
-// Must NOT compile: the systems layer does not see the sweep layer's headers (CMakeLists.txt).
+// Must NOT compile: the systems layer does not link the layer of this header (CMakeLists.txt).
 #include "hybridlearn/sweep/config.hpp"

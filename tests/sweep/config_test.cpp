@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 namespace {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 
 #include <unistd.h>
 
@@ -13,7 +13,7 @@
 #include <fstream>
 #include <string>
 
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/systems/brockett.hpp"

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numbers>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_session.hpp"

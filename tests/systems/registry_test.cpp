@@ -2,7 +2,7 @@
 // own checks, bad keys are refused by name, and a user's system can be registered.
 #include <gtest/gtest.h>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 #include "hybridlearn/systems/registry.hpp"
 

@@ -11,9 +11,9 @@
 #include <vector>
 
 #include "hybridlearn/core/batch.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/brockett.hpp"

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "hybridlearn/core/batch.hpp"
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/systems/registry.hpp"
 
 namespace hybridlearn {

@@ -14,11 +14,11 @@
 #include <string>
 #include <vector>
 
-#include "hybridlearn/core/aligned.hpp"
+#include "hybridlearn/base/aligned.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
 #include "hybridlearn/core/result.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
 

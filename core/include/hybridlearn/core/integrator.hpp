@@ -6,6 +6,8 @@
 // Lanes never wait for each other's events. One virtual call per batch, not per lane per step.
 // The simulated integrators (analytic, dopri, cvode) implement run() with the one segment loop of
 // core/simulator.hpp and only step under it; the robot plant runs its own real-time loop.
+#include <functional>
+#include <memory>
 #include <span>
 #include <string_view>
 
@@ -37,5 +39,9 @@ class SegmentIntegrator {
   // (batch.fail_lane) and the others go on.
   virtual void run(LearnerBatch& batch, HitHandler& handler) = 0;
 };
+
+// Makes a fresh integrator: the drivers call it once per worker thread (integrators/factory.hpp
+// builds one from a name and tolerances).
+using IntegratorFactory = std::function<std::unique_ptr<SegmentIntegrator>()>;
 
 }  // namespace hybridlearn

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "hybridlearn/core/batch.hpp"
+#include "hybridlearn/core/corner_rule.hpp"
 #include "hybridlearn/core/integrator.hpp"
 
 namespace hybridlearn {
@@ -96,24 +97,13 @@ class Learner final : public HitHandler {
   static void start_evaluation(LearnerBatch& b, const Hit& h);
   void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
-  void allowed_controllers(LearnerBatch& b, int lane, int s);
-  bool corner_by_bitsets(LearnerBatch& b, int lane, int s);
-  void keep_long_flights(LearnerBatch& b, int lane);
-  double estimate_flights(LearnerBatch& b, int lane);
-  double exact_flights(LearnerBatch& b, int lane);
-  void corner_by_rates(LearnerBatch& b, int lane, int s);
-  void candidate_rates(LearnerBatch& b, int lane, const std::vector<int>& cand);
   TraceSink* trace_;
   const TrainControl* control_;
   std::chrono::steady_clock::time_point next_save_;
   bool pausing_ = false;
-  // scratch, reused across calls
-  std::vector<int> near_faces_;
-  std::vector<std::uint64_t> allowed_bits_;
-  bool allowed_full_ = true;
-  std::vector<double> rooms_, flights_, hit_rates_;
-  std::vector<float> room_f_, estimate_;
-  std::vector<double> guards_, gather_x_, gather_u_, gather_p_, gather_dx_, rates_, xrow_;
+  CornerRule corners_;
+  // scratch, reused across calls: the hits' rates and their gathered inputs, a traced row
+  std::vector<double> hit_rates_, gather_x_, gather_u_, gather_p_, rates_, xrow_;
 };
 
 // The steady criterion (docs/algorithm.md, "Steady"), the paper's own words: the external state
@@ -137,6 +127,10 @@ bool cycle_repeats(const LearnerBatch& b, int lane, long last, long count, int p
 // The smallest period (<= shape().period, repeating at least twice) of the last `window` codes
 // up to hit `last`; 0 when they are not periodic. The limit-cycle check.
 int cycle_period(const LearnerBatch& b, int lane, long last, int window);
+// hits_to_target's bookkeeping after one more evaluation of the lane at its current hit:
+// target_since is the first of the unbroken run of evaluations at >= target_rate that ends
+// there (-1: none). Returns it.
+long target_run(LearnerBatch& b, int lane, double rate);
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results; lanes
 // with checkpoints pause at each one while train() evaluates copies of them. With a control, it

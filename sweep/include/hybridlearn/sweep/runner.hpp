@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/snapshots.hpp"

@@ -1,4 +1,4 @@
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,24 +1,17 @@
-#include "hybridlearn/core/policy_search.hpp"
+#include "hybridlearn/drivers/policy_search.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <numbers>
 
-#include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
-
 #include "hybridlearn/core/batch.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/drivers/chunk_loop.hpp"
+#include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
-namespace {
-
-}  // namespace
 
 void check_search_options(const SearchOptions& o) {
   auto need = [](bool ok, const char* name, const char* rule) {
@@ -144,17 +137,16 @@ std::vector<double> evaluate_policies(const LearningProblem& problem, const Lear
   const LearnerBatch one({problem}, {params}, {0});
   const int n = static_cast<int>(candidates.size()), C = o.chunk_lanes;
   std::vector<double> rates(static_cast<std::size_t>(n), -std::numeric_limits<double>::infinity());
-  tbb::enumerable_thread_specific<std::unique_ptr<SegmentIntegrator>> integrators([&] { return make_integrator(); });
   std::atomic<long> total{0};
-  auto run_chunk = [&](int lo) {
-    const int hi = std::min(n, lo + C);
+  auto run_chunk = [&](int c, SegmentIntegrator& integrator) {
+    const int lo = c * C, hi = std::min(n, lo + C);
     LearnerBatch b = one.clone_lanes(std::vector<int>(static_cast<std::size_t>(hi - lo), 0));
     Learner evaluator;
     for (int l = 0; l < hi - lo; ++l) {
       load_candidate(b, l, candidates[static_cast<std::size_t>(lo + l)]);
       evaluator.begin_frozen_evaluation(b, l);
     }
-    integrators.local()->run(b, evaluator);
+    integrator.run(b, evaluator);
     long h = 0;
     for (int l = 0; l < hi - lo; ++l) {
       const LaneResult& r = b.results[static_cast<std::size_t>(l)];
@@ -163,12 +155,7 @@ std::vector<double> evaluate_policies(const LearningProblem& problem, const Lear
     }
     total += h;
   };
-  tbb::task_arena arena(o.threads > 0 ? o.threads : tbb::task_arena::automatic);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, (n + C - 1) / C, 1), [&](const tbb::blocked_range<int>& r) {
-      for (int c = r.begin(); c != r.end(); ++c) run_chunk(c * C);
-    });
-  });
+  for_each_chunk((n + C - 1) / C, o.threads, make_integrator, run_chunk);
   if (hits) *hits += total.load();
   return rates;
 }

@@ -1,20 +1,12 @@
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <mutex>
 
-#include <tbb/blocked_range.h>
-#include <tbb/enumerable_thread_specific.h>
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
-
-#include "hybridlearn/core/error.hpp"
-
-#if defined(__SANITIZE_THREAD__)
-#include <sanitizer/tsan_interface.h>
-#endif
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/drivers/chunk_loop.hpp"
 
 namespace hybridlearn {
 namespace {
@@ -33,28 +25,6 @@ struct ChunkTrace final : TraceSink {
   }
 };
 
-// Debian's libtbb is not built with ThreadSanitizer, so the order TBB itself guarantees (the
-// caller's set-up before a worker runs a chunk, every chunk before parallel_for returns) is
-// invisible to TSan. Under -fsanitize=thread these annotations restate that order on one tag,
-// so the tsan preset checks the trainer's own accesses (tests/tsan.supp then only needs to cover
-// TBB's inline templates); chunks running at the same time stay unordered. No-ops otherwise.
-#if defined(__SANITIZE_THREAD__)
-char tbb_order_tag;
-void tbb_order_release() { __tsan_release(&tbb_order_tag); }
-void tbb_order_acquire() { __tsan_acquire(&tbb_order_tag); }
-#else
-void tbb_order_release() {}
-void tbb_order_acquire() {}
-#endif
-// Both also on the way out of an exception (a chunk that throws a ValidationError).
-struct HandOver {  // around the whole parallel section, on the caller's thread
-  HandOver() { tbb_order_release(); }
-  ~HandOver() { tbb_order_acquire(); }
-};
-struct TakeOver {  // around one task's chunks, on a worker
-  TakeOver() { tbb_order_acquire(); }
-  ~TakeOver() { tbb_order_release(); }
-};
 }  // namespace
 
 std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
@@ -74,12 +44,10 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
   }
   starts.push_back(src.count);
   const int chunks = static_cast<int>(starts.size()) - 1;
-  tbb::enumerable_thread_specific<std::unique_ptr<SegmentIntegrator>> integrators(
-      [&] { return make_integrator(); });
   std::mutex progress_mutex;
   int done = 0;
   long hits = 0;
-  auto run_chunk = [&](int c) {
+  auto run_chunk = [&](int c, SegmentIntegrator& integ) {
     if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
     const int lo = starts[static_cast<std::size_t>(c)], hi = starts[static_cast<std::size_t>(c) + 1];
     std::vector<LearningProblem> probs;
@@ -98,7 +66,6 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
         throw LearnerError(lo + e.index(), e.key(), e.reason());  // its index in the whole run, not the chunk's
       }
     }();
-    auto& integ = integrators.local();
     ChunkTrace chunk_trace;
     TraceSink* sink = c == 0 ? trace : nullptr;
     if (opt.trace_for) {
@@ -117,7 +84,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     if (control.resumed)
       for (int l = 0; l < batch.lanes(); ++l) restored_hits += batch.hits[static_cast<std::size_t>(l)];
     const auto t0 = std::chrono::steady_clock::now();
-    train(batch, *integ, sink, controlled ? &control : nullptr);
+    train(batch, integ, sink, controlled ? &control : nullptr);
     if (control.stopped) return;  // saved mid-run: its learners resume from the snapshot
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     long h = -restored_hits;
@@ -136,14 +103,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
       if (opt.progress) opt.progress(done, src.count, hits);
     }
   };
-  tbb::task_arena arena(opt.threads > 0 ? opt.threads : tbb::task_arena::automatic);
-  const HandOver hand_over;
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<int>(0, chunks, 1), [&](const tbb::blocked_range<int>& r) {
-      const TakeOver take_over;
-      for (int c = r.begin(); c != r.end(); ++c) run_chunk(c);
-    });
-  });
+  for_each_chunk(chunks, opt.threads, make_integrator, run_chunk);
   return results;
 }
 

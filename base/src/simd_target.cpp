@@ -1,4 +1,4 @@
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 
 #include <algorithm>
 #include <atomic>

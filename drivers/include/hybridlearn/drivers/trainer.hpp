@@ -27,8 +27,6 @@ struct LearnerSource {
   std::function<int(int)> group;
 };
 
-using IntegratorFactory = std::function<std::unique_ptr<SegmentIntegrator>()>;
-
 struct ParallelOptions {
   int threads = 0;        // 0: all hardware threads
   int chunk_lanes = 8;    // lanes per LearnerBatch (one SIMD block; docs/performance.md)

@@ -1,7 +1,7 @@
-// Runtime SIMD dispatch (core/simd_target.hpp): every target this CPU runs is forced in turn.
+// Runtime SIMD dispatch (base/simd_target.hpp): every target this CPU runs is forced in turn.
 // The FMA targets (avx2, avx512) must give bit-identical numbers, in each dispatched kernel and
 // in whole learners; the baseline stays within rounding of them; bad target names are errors.
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 
 #include <gtest/gtest.h>
 
@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "hybridlearn/core/flights.hpp"
-#include "hybridlearn/core/rng.hpp"
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/base/rng.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 #include "hybridlearn/systems/serpent.hpp"

@@ -1,4 +1,4 @@
-// The policy search (core/policy_search.hpp): against every table of a small problem, the same
+// The policy search (drivers/policy_search.hpp): against every table of a small problem, the same
 // numbers whatever the threads and batch size, and errors that name the option.
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <memory>
 #include <vector>
 
-#include "hybridlearn/core/policy_search.hpp"
+#include "hybridlearn/drivers/policy_search.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "test_util.hpp"
 

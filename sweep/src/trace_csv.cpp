@@ -1,9 +1,9 @@
-#include "hybridlearn/core/trace_csv.hpp"
+#include "hybridlearn/sweep/trace_csv.hpp"
 
 #include <cerrno>
 #include <cstring>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 

@@ -1,8 +1,8 @@
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 
 #include <gtest/gtest.h>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/systems/serpent.hpp"

@@ -1,0 +1,104 @@
+// Run control: pausing a batch for checkpoints and snapshots, and train(), which drives a batch
+// from its start (or a snapshot) to its results.
+#include <limits>
+#include <vector>
+
+#include "hybridlearn/core/learner.hpp"
+
+namespace hybridlearn {
+
+long target_run(LearnerBatch& b, int lane, double rate) {
+  const auto L = static_cast<std::size_t>(lane);
+  std::int64_t& since = b.target_since[L];
+  if (!(rate >= b.params(lane).target_rate)) since = -1;
+  else if (since < 0) since = b.hits[L];
+  return since;
+}
+
+void Learner::saved() {
+  pausing_ = false;
+  if (control_ && control_->interval_s > 0.0)
+    next_save_ = std::chrono::steady_clock::now() +
+                 std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(control_->interval_s));
+}
+
+namespace {
+void pause_lane(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  if (b.phase[L] == LanePhase::paused || !b.active(lane)) return;
+  b.resume_phase[L] = b.phase[L];
+  b.phase[L] = LanePhase::paused;
+}
+}  // namespace
+
+// After a hit: a checkpoint (LearnerParams::checkpoint_hits) leaves the lane waiting, its next
+// segment chosen, until train() has evaluated a copy of it (the hit that ends learning is none:
+// the final evaluation measures that policy); a due snapshot pauses every lane at its next hit.
+void Learner::pause_at_hit(LearnerBatch& b, int lane) {
+  const auto L = static_cast<std::size_t>(lane);
+  const long every = b.params(lane).checkpoint_hits;
+  const LanePhase ph = b.phase[L];
+  if (every > 0 && b.hits[L] % every == 0 && (ph == LanePhase::learning || ph == LanePhase::tuning) && !b.checkpoint_due[L]) {
+    b.checkpoint_due[L] = 1;
+    pause_lane(b, lane);
+  }
+  if (pausing_) pause_lane(b, lane);
+}
+
+namespace {
+// The paused lanes' checkpoints: one batch of copies evaluates them all (the same integrator;
+// its per-lane state lives in the batch, so the originals resume exactly), and each original
+// records its rate.
+void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
+  LearnerBatch copy = b.clone_lanes(lanes);
+  Learner evaluator;
+  for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_frozen_evaluation(copy, c);
+  integrator.run(copy, evaluator);
+  for (int c = 0; c < copy.lanes(); ++c) {
+    const LaneResult& r = copy.results[static_cast<std::size_t>(c)];
+    const double rate = r.failed() ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
+    const int l = lanes[static_cast<std::size_t>(c)];
+    b.results[static_cast<std::size_t>(l)].checkpoint_rates.push_back(rate);
+    target_run(b, l, rate);
+  }
+}
+}  // namespace
+
+namespace {
+std::vector<int> lanes_where(const LearnerBatch& b, bool (*pred)(const LearnerBatch&, std::size_t)) {
+  std::vector<int> out;
+  for (int l = 0; l < b.lanes(); ++l)
+    if (pred(b, static_cast<std::size_t>(l))) out.push_back(l);
+  return out;
+}
+}  // namespace
+
+void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace, TrainControl* control) {
+  Learner learner(trace, control);
+  if (!control || !control->resumed) {
+    learner.start(batch);
+    integrator.run(batch, learner);
+  }
+  while (true) {  // the batch stands still: every lane paused or done
+    const std::vector<int> paused = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.phase[l] == LanePhase::paused; });
+    if (paused.empty()) return;
+    const std::vector<int> due = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.checkpoint_due[l] != 0; });
+    if (!due.empty()) evaluate_checkpoints(batch, due, integrator);
+    for (int l : due) batch.checkpoint_due[static_cast<std::size_t>(l)] = 0;
+    if (control && learner.pausing()) {
+      if (control->save) {
+        control->save(batch);
+        ++control->saves;
+      }
+      learner.saved();
+      if (control->now && control->now->load()) {
+        control->stopped = true;
+        return;
+      }
+    }
+    for (int l : paused) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
+    integrator.run(batch, learner);
+  }
+}
+
+}  // namespace hybridlearn

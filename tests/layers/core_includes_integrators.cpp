@@ -1,0 +1,2 @@
+// Must NOT compile: the core layer does not link the layer of this header (CMakeLists.txt).
+#include "hybridlearn/integrators/factory.hpp"
