@@ -10,7 +10,7 @@
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/kernels/brockett.hpp"
-#include "hybridlearn/core/aligned.hpp"
+#include "hybridlearn/base/aligned.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 
 namespace hl = hybridlearn;

@@ -8,9 +8,9 @@
 #include <memory>
 #include <vector>
 
-#include "hybridlearn/core/aligned.hpp"
-#include "hybridlearn/core/rng.hpp"
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/base/aligned.hpp"
+#include "hybridlearn/base/rng.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/integrators/dopri.hpp"
 #include "hybridlearn/kernels/serpent.hpp"

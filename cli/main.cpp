@@ -8,8 +8,8 @@
 
 #include <CLI/CLI.hpp>
 
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "mpi_sweep.hpp"

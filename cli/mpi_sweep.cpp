@@ -7,7 +7,7 @@
 #include <thread>
 #include <vector>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/results.hpp"
 
 #ifdef HYBRIDLEARN_HAVE_MPI

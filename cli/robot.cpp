@@ -6,11 +6,11 @@
 #include <memory>
 
 #include "hybridlearn/core/batch_io.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner.hpp"
 #include "hybridlearn/robot/robot_plant.hpp"
 #include "hybridlearn/robot/robot_system.hpp"
-#include "hybridlearn/core/trace_csv.hpp"
+#include "hybridlearn/sweep/trace_csv.hpp"
 
 namespace hybridlearn::cli {
 

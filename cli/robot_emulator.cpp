@@ -5,7 +5,7 @@
 #include <cstring>
 #include <unistd.h>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn::cli {
 

@@ -1,6 +1,6 @@
 #include "schema_flags.hpp"
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn::cli {
 namespace {

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn::cli {
 namespace {

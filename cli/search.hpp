@@ -1,12 +1,12 @@
 #pragma once
-// `hybridlearn search`: the policy search (core/policy_search.hpp) for the learners `train` with
+// `hybridlearn search`: the policy search (drivers/policy_search.hpp) for the learners `train` with
 // the same flags would run: per trial, the best boundary -> controller table and offsets found
 // for that trial's seeded problem, and its rate, the ceiling a learner's pct_ceiling divides by.
 #include <string>
 
 #include <CLI/CLI.hpp>
 
-#include "hybridlearn/core/policy_search.hpp"
+#include "hybridlearn/drivers/policy_search.hpp"
 #include "train.hpp"
 
 namespace hybridlearn::cli {

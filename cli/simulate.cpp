@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/replay.hpp"
 
 namespace hybridlearn::cli {

@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/runner.hpp"
 #include "mpi_sweep.hpp"

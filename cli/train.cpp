@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <fstream>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/sweep/runner.hpp"
 

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <memory>
 
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 

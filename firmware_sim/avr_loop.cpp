@@ -21,7 +21,7 @@
 #include <sim_elf.h>
 #include <sim_irq.h>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/robot/emulator.hpp"
 #include "hybridlearn/robot/protocol.hpp"
 #include "hybridlearn/systems/scooter.hpp"

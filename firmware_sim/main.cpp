@@ -13,7 +13,7 @@
 #include <CLI/CLI.hpp>
 
 #include "avr_loop.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace fs = hybridlearn::firmware_sim;
 namespace robot = hybridlearn::robot;

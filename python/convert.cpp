@@ -175,7 +175,7 @@ void TraceCollector::row(const TraceRow& r) {
   evaluating_.push_back(r.evaluating);
 }
 
-// The columns of train --trace (core/src/trace_csv.cpp), phase as 'learn' or 'eval'.
+// The columns of train --trace (sweep/src/trace_csv.cpp), phase as 'learn' or 'eval'.
 py::object TraceCollector::to_array() const {
   py::module_ np = py::module_::import("numpy");
   py::list dtype;

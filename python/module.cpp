@@ -23,9 +23,9 @@
 #include <vector>
 
 #include "convert.hpp"
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/learner_params.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/replay.hpp"

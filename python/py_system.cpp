@@ -6,7 +6,7 @@
 #include <memory>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/systems/registry.hpp"
 
 namespace py = pybind11;

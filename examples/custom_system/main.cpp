@@ -14,8 +14,8 @@
 #include <memory>
 #include <numbers>
 
-#include <hybridlearn/core/rng.hpp>
-#include <hybridlearn/core/trainer.hpp>
+#include <hybridlearn/base/rng.hpp>
+#include <hybridlearn/drivers/trainer.hpp>
 #include <hybridlearn/integrators/analytic.hpp>
 #include <hybridlearn/sweep/config.hpp>
 #include <hybridlearn/sweep/runner.hpp>

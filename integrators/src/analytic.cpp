@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 

@@ -8,7 +8,7 @@
 #include <span>
 #include <vector>
 
-#include "hybridlearn/core/aligned.hpp"
+#include "hybridlearn/base/aligned.hpp"
 
 namespace hybridlearn {
 

@@ -1,6 +1,6 @@
 #include "dopri_lanes.hpp"
 
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 
 #define HYBRIDLEARN_SIMD_NS simd_baseline
 #include "dopri_lanes.inc"

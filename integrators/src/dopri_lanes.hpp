@@ -1,6 +1,6 @@
 #pragma once
 // The Dormand-Prince integrator's loops over lanes (dopri_lanes.inc), dispatched to the SIMD
-// target (core/simd_target.hpp). Rows of `S` lanes, element (row, lane) at [row * S + lane]; both
+// target (base/simd_target.hpp). Rows of `S` lanes, element (row, lane) at [row * S + lane]; both
 // work on the first `cols` columns (a multiple of kLanePad; offset the pointers for a later range).
 namespace hybridlearn {
 

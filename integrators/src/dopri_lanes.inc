@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstddef>
 
-#include "hybridlearn/core/aligned.hpp"
+#include "hybridlearn/base/aligned.hpp"
 
 namespace hybridlearn::HYBRIDLEARN_SIMD_NS {
 namespace {

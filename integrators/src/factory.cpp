@@ -3,7 +3,7 @@
 #include <limits>
 #include <memory>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/integrators/cvode_integrator.hpp"
 #include "hybridlearn/integrators/dopri.hpp"

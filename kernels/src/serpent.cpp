@@ -4,7 +4,7 @@
 #include <cstddef>
 #include <numbers>
 
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 #include "serpent_blocks.inc"  // the baseline target's serpent_flow_fast
 #include "serpent_targets.hpp"
 

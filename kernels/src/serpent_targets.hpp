@@ -1,6 +1,6 @@
 #pragma once
 // The per-target copies of the serpent's fast kernel (serpent_blocks.inc), one namespace each.
-#include "hybridlearn/core/simd_target.hpp"
+#include "hybridlearn/base/simd_target.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 
 #define HYBRIDLEARN_DECLARE_SERPENT_TARGET(ns)                                                              \

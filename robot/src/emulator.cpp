@@ -5,7 +5,7 @@
 #include <cmath>
 #include <thread>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/robot/protocol.hpp"
 #include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/scooter.hpp"

@@ -5,8 +5,8 @@
 #include <numbers>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 
 namespace hybridlearn::robot {

@@ -10,7 +10,7 @@
 
 #include <chrono>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/robot/protocol.hpp"
 
 namespace hybridlearn::robot {

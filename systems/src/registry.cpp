@@ -2,7 +2,7 @@
 
 #include <climits>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn {
 

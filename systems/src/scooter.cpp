@@ -7,8 +7,8 @@
 #include <numbers>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/error.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/systems/registry.hpp"
 #include "hybridlearn/systems/brockett.hpp"
 

@@ -6,7 +6,7 @@
 #include <numbers>
 #include <string>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/systems/serpent.hpp"
 
 namespace hybridlearn {

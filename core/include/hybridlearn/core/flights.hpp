@@ -1,5 +1,5 @@
 #pragma once
-// Flight times in an axis-aligned box, for the corner rule's fallback (learner.cpp
+// Flight times in an axis-aligned box, for the corner rule's fallback (corner_rule.cpp
 // keep_long_flights): for f_I = u the state moves in a straight line, so a controller's time to
 // the next face is exact, min over axes j of room_j / |u_j| (room ahead in u_j's direction).
 // Computing that for ~k/2 controllers at every fallback was the default serpent's hot spot

@@ -6,7 +6,7 @@
 
 #include "hybridlearn/core/hybrid_system.hpp"
 #include "hybridlearn/core/schema.hpp"
-#include "hybridlearn/core/trainer.hpp"
+#include "hybridlearn/core/integrator.hpp"
 
 namespace hybridlearn {
 

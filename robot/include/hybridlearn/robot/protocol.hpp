@@ -12,7 +12,7 @@
 #include <string>
 #include <string_view>
 
-#include "hybridlearn/core/error.hpp"
+#include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn::robot {
 

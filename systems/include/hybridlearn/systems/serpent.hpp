@@ -12,7 +12,7 @@
 #include "hybridlearn/core/hybrid_system.hpp"
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
-#include "hybridlearn/core/rng.hpp"
+#include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/kernels/serpent.hpp"
 
 namespace hybridlearn {
