@@ -7,23 +7,33 @@
 
 #include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/replay.hpp"
+#include "hybridlearn/systems/registry.hpp"
 
 namespace hybridlearn::cli {
 
 void add_simulate_options(CLI::App& sub, SimulateOptions& o) {
-  sub.add_option("--system", o.system, "serpent or brockett (a registered system whose replay is implemented)")
-      ->capture_default_str();
-  sub.add_option("--links", o.links, "Serpent: number of links N")->capture_default_str();
-  sub.add_option("--drag", o.drag, "Serpent drag reading: componentwise, isotropic, prose or literal")->capture_default_str();
+  std::string systems;
+  for (const std::string& n : replay_systems()) systems += (systems.empty() ? "" : ", ") + n;
+  sub.add_option("--system", o.system, "a system whose replay is implemented: " + systems)->capture_default_str();
   sub.add_option("--controls", o.controls, "CSV with header u1,...,um and one row per segment")->required();
   sub.add_option("--integrator", o.integrator, "cvode (default), dopri or analytic (Brockett)")->capture_default_str();
   sub.add_option("--rtol", o.rtol, "Relative tolerance")->capture_default_str();
   sub.add_option("--atol", o.atol, "Absolute tolerance")->capture_default_str();
   sub.add_option("--offsets", o.offsets, "Boundary offsets from the centre, one per boundary (serpent order: +theta1, -theta1, +theta2, ...); default: at the bounds")
       ->delimiter(',');
-  sub.add_option("--length", o.length, "Serpent link lengths l_i (one value for all, or N)")->delimiter(',');
-  sub.add_option("--mass", o.mass, "Serpent link masses m_i (one value for all, or N)")->delimiter(',');
-  sub.add_option("--coeff", o.coeff, "Serpent fin constants c_i (one value for all, or N)")->delimiter(',');
+  // Each system's replay keys, in registry order; a name two systems share is one flag.
+  for (const auto& d : system_registry()) {
+    for (const std::string& key : d.replay.system_keys) {
+      if (o.given.count(key)) continue;
+      const KeySpec* spec = find_key(d.keys, key);
+      const std::string def = spec && spec->default_value ? " (default " + display_text(*spec->default_value) + ")" : "";
+      o.given[key] = sub.add_option("--" + key, o.key_text[key], d.name + ": " + (spec ? spec->doc : key) + def);
+    }
+    for (const auto& [list, doc] : d.replay.lists) {
+      if (o.given.count(list)) continue;
+      o.given[list] = sub.add_option("--" + list, o.lists[list], d.name + ": " + doc)->delimiter(',');
+    }
+  }
 }
 
 std::vector<std::vector<double>> read_controls_csv(const std::string& path, int m) {
@@ -68,35 +78,46 @@ std::vector<std::vector<double>> read_controls_csv(const std::string& path, int 
   return rows;
 }
 
-int run_simulate(const SimulateOptions& o) {
+namespace {
+// The replay's setup from the flags given (a system key's text parsed against its KeySpec).
+ReplaySetup replay_setup(const SimulateOptions& o) {
   ReplaySetup s;
   s.system = o.system;
-  s.links = o.links;
-  s.drag = o.drag;
   s.integrator = IntegratorSpec{o.integrator, o.rtol, o.atol};
   s.offsets = o.offsets;
-  s.length = o.length;
-  s.mass = o.mass;
-  s.coeff = o.coeff;
+  for (const auto& [name, option] : o.given) {
+    if (option->count() == 0) continue;
+    if (const auto it = o.lists.find(name); it != o.lists.end()) {
+      s.lists[name] = it->second;
+      continue;
+    }
+    const KeySpec* spec = find_key(find_replay_system(o.system).keys, name);
+    const std::string& text = o.key_text.at(name);
+    s.keys[name] = spec ? parse_value(*spec, text) : KeyValue{text};  // no spec: the replay names the key
+  }
+  return s;
+}
+}  // namespace
+
+int run_simulate(const SimulateOptions& o) {
   SegmentEnds ends;
   try {
+    ReplaySetup s = replay_setup(o);
     s.controls = read_controls_csv(o.controls, replay_inputs(s));
     ends = replay_controls(s);
   } catch (const ValidationError& e) {
     if (e.culprit().rfind("--", 0) == 0) throw;  // already a flag (the controls file)
     throw ValidationError("--" + e.culprit(), e.reason());
   }
-  const bool serpent = o.system == "serpent";
   const std::size_t w = static_cast<std::size_t>(ends.n_internal + ends.n_external);
-  std::printf(serpent ? "seg,t,x,y,x_dot,y_dot\n" : "seg,t,x_I1,x_I2,x_E\n");
+  std::string header = "seg,t";
+  for (const std::string& c : ends.columns) header += "," + c;
+  std::printf("%s\n", header.c_str());
   for (std::size_t r = 0; r < ends.t.size(); ++r) {
-    const double* x = ends.x.data() + r * w;
-    const int seg = static_cast<int>(r) - 1;
-    if (serpent)
-      std::printf("%d,%.17g,%.17g,%.17g,%.17g,%.17g\n", seg, ends.t[r], x[ends.n_internal], x[ends.n_internal + 1],
-                  x[ends.n_internal + 2], x[ends.n_internal + 3]);
-    else
-      std::printf("%d,%.17g,%.17g,%.17g,%.17g\n", seg, ends.t[r], x[0], x[1], x[2]);
+    const double* x = ends.x.data() + r * w + ends.first_row;
+    std::printf("%d,%.17g", static_cast<int>(r) - 1, ends.t[r]);
+    for (std::size_t c = 0; c < ends.columns.size(); ++c) std::printf(",%.17g", x[c]);
+    std::printf("\n");
   }
   if (!ends.failure.empty()) {
     std::fprintf(stderr, "hybridlearn: simulate failed: %s\n", ends.failure.c_str());

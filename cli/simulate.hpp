@@ -2,6 +2,7 @@
 // `hybridlearn simulate`: replays a controller sequence (one CSV row per segment) and prints the
 // state at the end of each segment. Used to replay a learned gait and to cross-check the model
 // against an independent implementation.
+#include <map>
 #include <string>
 #include <vector>
 
@@ -11,13 +12,15 @@ namespace hybridlearn::cli {
 
 struct SimulateOptions {
   std::string system = "serpent";
-  int links = 15;
-  std::string drag = "componentwise";
   std::string controls;                 // CSV path, header u1,...,um
   std::string integrator = "cvode";
   double rtol = 1e-10, atol = 1e-12;
-  std::vector<double> offsets;          // boundary offsets (default: at the bounds)
-  std::vector<double> length, mass, coeff;  // serpent per-link parameters (one value = all links)
+  std::vector<double> offsets;          // boundary offsets (default: the system's replay world)
+  // The replay keys of every system that has one (SystemDescriptor::replay), one flag each:
+  // the system keys as text, the lists as numbers. Only flags given reach the replay.
+  std::map<std::string, std::string> key_text;
+  std::map<std::string, std::vector<double>> lists;
+  std::map<std::string, const CLI::Option*> given;
 };
 
 void add_simulate_options(CLI::App& sub, SimulateOptions& o);

@@ -40,8 +40,8 @@ struct Tally {
 };
 
 // One trial's line after "trial i (seed s): ".
-std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::vector<ReferenceRate>& refs, bool cm_per_s,
-                       Tally& t) {
+std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::vector<ReferenceRate>& refs,
+                       const RateDisplay& rd, Tally& t) {
   std::string line = r.periodic ? "converged after " + std::to_string(r.periodic_iterations) + " iterations"
                                  : "not converged within " + std::to_string(p.max_hits) + " hits";
   line += r.steady ? ", steady from hit " + std::to_string(r.steady_iterations) : ", not steady";
@@ -57,9 +57,10 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
                   r.tune_accepted, r.tune_trials, r.tune_rate);
     line += buf;
   }
-  if (cm_per_s) {  // rates are in m/s; speeds read better in cm/s
-    std::snprintf(buf, sizeof buf, " m/s = %.3f cm/s, %.1f %% of the %s %.3f cm/s", 100.0 * r.greedy_rate,
-                  100.0 * r.greedy_rate / refs[0].rate, refs[0].name.c_str(), 100.0 * refs[0].rate);
+  if (rd.scale > 0.0) {
+    std::snprintf(buf, sizeof buf, " %s = %.3f %s, %.1f %% of the %s %.3f %s", rd.unit.c_str(), rd.scale * r.greedy_rate,
+                  rd.shown_unit.c_str(), 100.0 * r.greedy_rate / refs[0].rate, refs[0].name.c_str(), rd.scale * refs[0].rate,
+                  rd.shown_unit.c_str());
     line += buf;
     t.pct.push_back(100.0 * r.greedy_rate / refs[0].rate);
   }
@@ -73,14 +74,14 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
   return line;
 }
 
-void print_summary(const Tally& t, int trials, bool cm_per_s, const std::vector<ReferenceRate>& refs) {
+void print_summary(const Tally& t, int trials, const RateDisplay& rd, const std::vector<ReferenceRate>& refs) {
   std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %zu steady (mean from hit %.0f), "
               "%d failed; greedy rate %.4f +- %.4f",
               trials, t.iters.size(), mean_of(t.iters), t.not_conv, t.steady_iters.size(), mean_of(t.steady_iters),
               t.failed, mean_of(t.rates), std_of(t.rates));
-  if (cm_per_s)
-    std::printf(" m/s = %.3f +- %.3f cm/s; %% of the %s %.1f +- %.1f", 100.0 * mean_of(t.rates), 100.0 * std_of(t.rates),
-                refs[0].name.c_str(), mean_of(t.pct), std_of(t.pct));
+  if (rd.scale > 0.0)
+    std::printf(" %s = %.3f +- %.3f %s; %% of the %s %.1f +- %.1f", rd.unit.c_str(), rd.scale * mean_of(t.rates),
+                rd.scale * std_of(t.rates), rd.shown_unit.c_str(), refs[0].name.c_str(), mean_of(t.pct), std_of(t.pct));
   else if (!t.pct.empty())
     std::printf("; %% of sinusoid %.1f +- %.1f; %% of bound %.1f +- %.1f", mean_of(t.pct), std_of(t.pct),
                 mean_of(t.pct_bound), std_of(t.pct_bound));
@@ -124,7 +125,7 @@ void write_results(const std::string& path, const SweepConfig& c, const std::vec
 // The one-point sweep the flags describe (errors name flags).
 SweepConfig train_config(const TrainOptions& o) {
   Settings s = o.flags.given();
-  if (!s.count("system.name")) s["system.name"] = Setting{std::string("brockett"), 0};
+  if (!s.count("system.name")) s["system.name"] = Setting{system_registry().front().name, 0};  // the first built-in
   const auto seed = static_cast<std::uint64_t>(root_value("seed", o.seed));
   const int trials = static_cast<int>(root_value("trials", o.trials));
   const int batch = static_cast<int>(root_value("batch", o.batch));
@@ -141,7 +142,7 @@ void add_problem_options(CLI::App& sub, TrainOptions& o) {
   for (const auto& d : system_registry()) systems += (systems.empty() ? "" : ", ") + d.name;
   KeySpec system{"name", KeyType::choice};
   system.doc = "system to learn: " + systems;
-  system.default_text = "brockett";
+  system.default_text = system_registry().front().name;
   o.flags.add(sub, "system", {system});
   o.flags.add_system_keys(sub);
   sub.add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")->capture_default_str();
@@ -194,7 +195,7 @@ int run_train(const TrainOptions& o) {
               std::string(to_string(p.step)).c_str(), std::string(to_string(p.reward)).c_str(), pt.integrator.name.c_str(),
               static_cast<unsigned long long>(c.seed), c.trials);
   const std::vector<ReferenceRate> refs = pt.system->references();
-  const bool cm_per_s = system == "scooter";
+  const RateDisplay& rd = pt.rate_display;
   Tally t;
   for (int i = 0; i < c.trials; ++i) {
     const LaneResult& r = results[static_cast<std::size_t>(i)];
@@ -212,10 +213,10 @@ int run_train(const TrainOptions& o) {
     if (r.steady) t.steady_iters.push_back(static_cast<double>(r.steady_iterations));
     if (r.hits_to_target >= 0) t.target_hits.push_back(static_cast<double>(r.hits_to_target));
     t.rates.push_back(r.greedy_rate);
-    const std::string line = trial_line(r, p, refs, cm_per_s, t);
+    const std::string line = trial_line(r, p, refs, rd, t);
     if (c.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, seed, line.c_str());
   }
-  if (c.trials > 1) print_summary(t, c.trials, cm_per_s, refs);
+  if (c.trials > 1) print_summary(t, c.trials, rd, refs);
   if (p.checkpoint_hits > 0) print_target_summary(t, p);
   std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s; %.1f integrator steps and %.1f right-hand "
               "sides per update, evaluation included)\n",

@@ -191,18 +191,29 @@ py::object sweep(const py::object& config, const py::object& out, bool resume, i
 }
 
 // simulate(): the segment ends of a replayed controller sequence as numpy arrays.
-py::dict simulate(const std::string& system, const py::object& controls, int links, const std::string& drag,
-                  const std::string& integrator, double rtol, double atol, const std::vector<double>& offsets,
-                  const std::vector<double>& length, const std::vector<double>& mass, const std::vector<double>& coeff) {
+// A replay key's value: a list of numbers is a list key; a bool, int, float or str a system key.
+void add_replay_key(hl::ReplaySetup& s, const std::string& key, const py::handle& v) {
+  if (py::isinstance<py::bool_>(v)) s.keys[key] = v.cast<bool>();
+  else if (py::isinstance<py::int_>(v)) s.keys[key] = v.cast<std::int64_t>();
+  else if (py::isinstance<py::float_>(v)) s.keys[key] = v.cast<double>();
+  else if (py::isinstance<py::str>(v)) s.keys[key] = v.cast<std::string>();
+  else s.lists[key] = v.cast<std::vector<double>>();
+}
+
+py::dict simulate(const std::string& system, const py::object& controls, const std::string& integrator, double rtol,
+                  double atol, const std::vector<double>& offsets, const py::kwargs& keys) {
   hl::ReplaySetup s;
   s.system = system;
-  s.links = links;
-  s.drag = drag;
   s.integrator = hl::IntegratorSpec{integrator, rtol, atol};
   s.offsets = offsets;
-  s.length = length;
-  s.mass = mass;
-  s.coeff = coeff;
+  for (const auto& [k, v] : keys) {
+    const std::string key = k.cast<std::string>();
+    try {
+      add_replay_key(s, key, v);
+    } catch (const py::cast_error&) {
+      throw py::value_error(key + ": expected a number, a string or a list of numbers");
+    }
+  }
   auto a = py::array_t<double, py::array::forcecast>::ensure(controls);
   if (!a || a.ndim() != 2) throw py::value_error("controls: expected a 2-D array (segments, inputs)");
   for (py::ssize_t r = 0; r < a.shape(0); ++r) {
@@ -330,15 +341,13 @@ PYBIND11_MODULE(hybridlearn, m) {
         "Runs a sweep (a TOML path, or a dict of the same tables) into `out` (a new temporary directory\n"
         "when None) as `hybridlearn sweep` does, and returns its results.csv rows as train() does.\n"
         "Ctrl-C snapshots the running batches and raises hybridlearn.Interrupted (.results, .out).");
-  m.def("simulate", &simulate, py::arg("system") = "serpent", py::arg("controls"), py::arg("links") = 15,
-        py::arg("drag") = "componentwise", py::arg("integrator") = "cvode", py::arg("rtol") = 1e-10, py::arg("atol") = 1e-12,
-        py::arg("offsets") = std::vector<double>{}, py::arg("length") = std::vector<double>{},
-        py::arg("mass") = std::vector<double>{}, py::arg("coeff") = std::vector<double>{},
-        "simulate(system='serpent', controls, links=15, drag='componentwise', integrator='cvode', rtol=1e-10,\n"
-        "         atol=1e-12, offsets=[], length=[], mass=[], coeff=[])\n\n"
+  m.def("simulate", &simulate, py::arg("system") = "serpent", py::arg("controls"), py::arg("integrator") = "cvode",
+        py::arg("rtol") = 1e-10, py::arg("atol") = 1e-12, py::arg("offsets") = std::vector<double>{},
+        "simulate(system='serpent', controls, integrator='cvode', rtol=1e-10, atol=1e-12, offsets=[], **keys)\n\n"
         "Replays controls (segments x inputs), one row per segment, as `hybridlearn simulate` does, and\n"
         "returns the segment ends: {'t': (S+1,), 'x_I': (S+1, n_I), 'x_E': (S+1, n_E), 'failure': None or str}\n"
-        "(row 0 is the start).");
+        "(row 0 is the start). keys: the system's replay keys (`hybridlearn simulate --help`), e.g. for the\n"
+        "serpent links=15, drag='componentwise', length=[...], mass=[...], coeff=[...].");
   m.def("problem", &problem, py::arg("system"), py::arg("seed"),
         "problem(system, seed, **system_keys) -> dict\n\n"
         "Learner world `seed` of a registered system: controllers, normals, centre, offsets, offset_min,\n"

@@ -1,6 +1,8 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
-add_executable(hybridlearn_tests
+# Each system's test is found, not listed (a new system: its source, header and test only).
+file(GLOB system_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/systems/*_test.cpp)
+add_executable(hybridlearn_tests ${system_tests}
   core/batch_test.cpp
   core/boundary_set_test.cpp
   core/controller_set_test.cpp
@@ -11,8 +13,6 @@ add_executable(hybridlearn_tests
   base/simd_target_test.cpp
   core/steady_test.cpp
   drivers/policy_search_test.cpp
-  systems/registry_test.cpp
-  systems/brockett_test.cpp
   kernels/brockett_kernel_test.cpp
   integrators/cvode_session_test.cpp
   integrators/integrator_agreement_test.cpp
@@ -21,11 +21,11 @@ add_executable(hybridlearn_tests
   integrators/checkpoint_test.cpp
   integrators/snapshot_test.cpp
   drivers/trainer_test.cpp
-  systems/serpent_test.cpp
   core/tuning_test.cpp
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
   sweep/config_test.cpp
+  sweep/replay_test.cpp
   sweep/results_test.cpp
   sweep/runner_test.cpp
   core/batch_io_test.cpp
@@ -33,7 +33,6 @@ add_executable(hybridlearn_tests
   core/lane_faults_test.cpp
   robot/protocol_test.cpp
   robot/robot_plant_test.cpp
-  systems/scooter_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings

@@ -117,6 +117,7 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   pt.make_problem = b.make_problem;
   pt.shape_key = b.shape_key;
   pt.summary = b.summary;
+  pt.rate_display = b.rate_display;
   pt.settings = std::move(s);
   return pt;
 }

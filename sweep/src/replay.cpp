@@ -1,5 +1,6 @@
 #include "hybridlearn/sweep/replay.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -7,24 +8,10 @@
 #include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/base/error.hpp"
 #include "hybridlearn/systems/registry.hpp"
-#include "hybridlearn/systems/serpent.hpp"
 
 namespace hybridlearn {
 
 namespace {
-
-Eigen::VectorXd per_link(const std::vector<double>& v, int n, const std::string& key) {
-  const bool zero_ok = key == "coeff";  // no drag on a link is allowed; no length or mass is not
-  for (std::size_t i = 0; i < v.size(); ++i)
-    if (!std::isfinite(v[i]) || (zero_ok ? v[i] < 0.0 : v[i] <= 0.0))
-      throw ValidationError(key, "value " + std::to_string(i + 1) + " is " + std::to_string(v[i]) + ", must be finite and " +
-                                     (zero_ok ? ">= 0" : "> 0"));
-  if (v.empty()) return Eigen::VectorXd::Ones(n);
-  if (v.size() == 1) return Eigen::VectorXd::Constant(n, v[0]);
-  if (static_cast<int>(v.size()) != n)
-    throw ValidationError(key, "needs 1 or N = " + std::to_string(n) + " values, got " + std::to_string(v.size()));
-  return Eigen::Map<const Eigen::VectorXd>(v.data(), n);
-}
 
 // Feeds the rows one per segment and keeps the state at each segment's end.
 class Replay final : public HitHandler {
@@ -58,21 +45,48 @@ class Replay final : public HitHandler {
   int seg_ = 0;
 };
 
-std::shared_ptr<const HybridSystem> replayed_system(const ReplaySetup& s) {
+}  // namespace
+
+const SystemDescriptor& find_replay_system(const std::string& name) {
   const SystemDescriptor& d = [&]() -> const SystemDescriptor& {
     try {
-      return find_system(s.system);
+      return find_system(name);
     } catch (const ValidationError& e) {
       throw ValidationError("system", e.reason());
     }
   }();
-  if (d.name != "serpent" && d.name != "brockett")
-    throw ValidationError("system", "simulate replays controls on brockett and serpent only, not '" + d.name + "'");
-  std::map<std::string, KeyValue> keys;
-  if (d.name == "serpent") keys = {{"links", std::int64_t{s.links}}, {"drag", s.drag}};
+  if (!d.replay.world) {
+    std::string names;
+    for (const std::string& n : replay_systems()) names += (names.empty() ? "" : ", ") + n;
+    throw ValidationError("system", "simulate cannot replay controls on '" + d.name + "' (it can on: " + names + ")");
+  }
+  return d;
+}
+
+namespace {
+const SystemDescriptor& replayed_descriptor(const ReplaySetup& s) { return find_replay_system(s.system); }
+
+// "links, drag", or "none".
+std::string listed(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out.empty() ? "none" : out;
+}
+
+std::shared_ptr<const HybridSystem> replayed_system(const ReplaySetup& s) {
+  const SystemDescriptor& d = replayed_descriptor(s);
+  const auto& allowed = d.replay.system_keys;
+  for (const auto& [key, v] : s.keys)
+    if (std::find(allowed.begin(), allowed.end(), key) == allowed.end())
+      throw ValidationError(key, "not a key simulate takes for system '" + d.name + "' (it takes: " + listed(allowed) + ")");
+  std::vector<std::string> lists;
+  for (const auto& l : d.replay.lists) lists.push_back(l.first);
+  for (const auto& [key, v] : s.lists)
+    if (std::find(lists.begin(), lists.end(), key) == lists.end())
+      throw ValidationError(key, "not a list simulate takes for system '" + d.name + "' (it takes: " + listed(lists) + ")");
   SystemCache cache;
   try {
-    return d.build(SystemKeys(d, keys), cache).system;
+    return d.build(SystemKeys(d, s.keys), cache).system;
   } catch (const ValidationError& e) {
     throw ValidationError(e.culprit() == "name" ? "system" : e.culprit(), e.reason());
   }
@@ -82,17 +96,8 @@ std::shared_ptr<const HybridSystem> replayed_system(const ReplaySetup& s) {
 // the replayed rows plus +-e_j for every input so that condition (3) holds for any rows (the
 // extra ones are never applied).
 LearningProblem replay_problem(const ReplaySetup& s, std::shared_ptr<const HybridSystem> system) {
-  LearningProblem p;
   const int m = system->n_input();
-  if (s.system == "serpent") {
-    p.boundaries = BoundarySet::axis_aligned(system->lower(), system->upper(), 0.0);
-    p.params.resize(3 * m);
-    p.params << per_link(s.length, m, "length"), per_link(s.mass, m, "mass"), per_link(s.coeff, m, "coeff");
-  } else {
-    p.boundaries = BoundarySet::regular_polygon(4, Eigen::Vector2d::Zero(), 0.0, 1.0);
-  }
-  p.initial_state = Eigen::VectorXd::Zero(system->n_state());
-  p.system = std::move(system);
+  LearningProblem p = replayed_descriptor(s).replay.world(std::move(system), s.lists);
   const int eta = p.boundaries.size();
   if (!s.offsets.empty()) {
     if (static_cast<int>(s.offsets.size()) != eta)
@@ -127,6 +132,13 @@ LearningProblem replay_problem(const ReplaySetup& s, std::shared_ptr<const Hybri
 
 }  // namespace
 
+std::vector<std::string> replay_systems() {
+  std::vector<std::string> names;
+  for (const auto& d : system_registry())
+    if (d.replay.world) names.push_back(d.name);
+  return names;
+}
+
 int replay_inputs(const ReplaySetup& s) { return replayed_system(s)->n_input(); }
 
 SegmentEnds replay_controls(const ReplaySetup& s) {
@@ -146,6 +158,9 @@ SegmentEnds replay_controls(const ReplaySetup& s) {
   SegmentEnds out;
   out.n_internal = system->n_internal();
   out.n_external = system->n_external();
+  const ReplayDescriptor& r = replayed_descriptor(s).replay;
+  out.first_row = r.prints_internal ? 0 : out.n_internal;
+  out.columns = r.columns;
   Replay replay(s.controls, out);
   replay.start(b);
   integ->run(b, replay);

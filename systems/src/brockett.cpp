@@ -94,7 +94,18 @@ SystemBuild build_brockett(const SystemKeys& k, SystemCache& cache) {
 }
 }  // namespace
 
-const SystemDescriptor& brockett_descriptor() {
+namespace {
+// simulate's world: the unit square's four boundaries, at offset 1.
+LearningProblem brockett_replay_world(std::shared_ptr<const HybridSystem> system, const ReplayLists&) {
+  LearningProblem p;
+  p.boundaries = BoundarySet::regular_polygon(4, Eigen::Vector2d::Zero(), 0.0, 1.0);
+  p.initial_state = Eigen::VectorXd::Zero(system->n_state());
+  p.system = std::move(system);
+  return p;
+}
+}  // namespace
+
+HYBRIDLEARN_BUILT_IN_SYSTEM(brockett, 1) {
   static const SystemDescriptor d{
       "brockett",
       "Brockett's integrator (Table I, Fig. 3): x_I in [-1, 1]^2, f_I = u, reward the swept area rate",
@@ -103,7 +114,8 @@ const SystemDescriptor& brockett_descriptor() {
        key_real("offset_min", BrockettSetup{}.offset_min, "boundaries stay at least this far from the centre"),
        key_real("offset_max", BrockettSetup{}.offset_max,
                 "initial offsets uniform in (0, offset_max); <= 0: as far out as the box allows")},
-      build_brockett};
+      build_brockett,
+      {{}, {}, brockett_replay_world, true, {"x_I1", "x_I2", "x_E"}}};
   return d;
 }
 

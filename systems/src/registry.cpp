@@ -37,7 +37,7 @@ struct Registry {
 };
 Registry& the_registry() {
   static Registry r = [] {
-    Registry made{{brockett_descriptor(), serpent_descriptor(), scooter_descriptor()}};
+    Registry made{built_in_systems()};
     made.built_in = made.list.size();
     return made;
   }();

@@ -329,12 +329,13 @@ SystemBuild build_scooter(const SystemKeys& k, SystemCache& cache) {
   b.summary = "direction=" + dir + " eta=" + std::to_string(setup.boundaries) + " k=8";
   // The scooter's rates are ~0.01 m/s: its thresholds are the paper's read in cm/s (docs/systems.md).
   b.learner_defaults = scooter_learner_params;
+  b.rate_display = {"m/s", "cm/s", 100.0};  // speeds of ~1 cm/s
   b.default_integrator = "dopri";
   return b;
 }
 }  // namespace
 
-const SystemDescriptor& scooter_descriptor() {
+HYBRIDLEARN_BUILT_IN_SYSTEM(scooter, 3) {
   static const SystemDescriptor d{
       "scooter",
       "the two-appendage scooting robot, simulated: servo angles x_I, reward +-xdot [m/s]",

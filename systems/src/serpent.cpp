@@ -141,12 +141,52 @@ SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
 }
 }  // namespace
 
-const SystemDescriptor& serpent_descriptor() {
+namespace {
+// A per-link list: empty = 1 for every link, one value = that value for every link, else N values.
+Eigen::VectorXd per_link(const ReplayLists& lists, const std::string& key, int n) {
+  const auto it = lists.find(key);
+  const std::vector<double> v = it == lists.end() ? std::vector<double>{} : it->second;
+  const bool zero_ok = key == "coeff";  // no drag on a link is allowed; no length or mass is not
+  for (std::size_t i = 0; i < v.size(); ++i)
+    if (!std::isfinite(v[i]) || (zero_ok ? v[i] < 0.0 : v[i] <= 0.0))
+      throw ValidationError(key, "value " + std::to_string(i + 1) + " is " + std::to_string(v[i]) + ", must be finite and " +
+                                     (zero_ok ? ">= 0" : "> 0"));
+  if (v.empty()) return Eigen::VectorXd::Ones(n);
+  if (v.size() == 1) return Eigen::VectorXd::Constant(n, v[0]);
+  if (static_cast<int>(v.size()) != n)
+    throw ValidationError(key, "needs 1 or N = " + std::to_string(n) + " values, got " + std::to_string(v.size()));
+  return Eigen::Map<const Eigen::VectorXd>(v.data(), n);
+}
+
+// simulate's world: the 2N boundaries at +-pi, the links' parameters from the lists.
+LearningProblem serpent_replay_world(std::shared_ptr<const HybridSystem> system, const ReplayLists& lists) {
+  LearningProblem p;
+  const int m = system->n_input();
+  p.boundaries = BoundarySet::axis_aligned(system->lower(), system->upper(), 0.0);
+  p.params.resize(3 * m);
+  p.params << per_link(lists, "length", m), per_link(lists, "mass", m), per_link(lists, "coeff", m);
+  p.initial_state = Eigen::VectorXd::Zero(system->n_state());
+  p.system = std::move(system);
+  return p;
+}
+
+ReplayDescriptor serpent_replay() {
+  return {{"links", "drag"},
+          {{"length", "link lengths l_i (one value for all, or N)"},
+           {"mass", "link masses m_i (one value for all, or N)"},
+           {"coeff", "fin constants c_i (one value for all, or N)"}},
+          serpent_replay_world,
+          false,
+          {"x", "y", "x_dot", "y_dot"}};
+}
+}  // namespace
+
+HYBRIDLEARN_BUILT_IN_SYSTEM(serpent, 2) {
   static const SystemDescriptor d = [] {
     KeySpec controllers{"controllers", KeyType::integer, 1, 2147483647.0};
     controllers.default_text = "21 x links";
     controllers.doc = "primitive controllers k (>= 2 links)";
-    return SystemDescriptor{
+    SystemDescriptor made{
         "serpent",
         "the N-link swimming serpent (Fig. 5): joint angles x_I, eta = 2N axis-aligned boundaries, reward the forward speed",
         {key_integer("links", SerpentSetup{}.links, "links N (eta = 2N)", 1),
@@ -162,6 +202,8 @@ const SystemDescriptor& serpent_descriptor() {
          key_real("mass", 1.0, "link mass m_i, every link", 0, std::numeric_limits<double>::infinity(), true),
          key_real("drag_coeff", 1.0, "fin constant c_i, every link", 0, std::numeric_limits<double>::infinity())},
         build_serpent};
+    made.replay = serpent_replay();
+    return made;
   }();
   return d;
 }

@@ -215,6 +215,26 @@ def test_simulate_matches_the_closed_form_and_the_cli(tmp_path):
         hl.simulate("brockett", controls, offsets=[1.0, 2.0])
 
 
+def test_simulate_takes_the_systems_replay_keys_as_keywords(tmp_path):
+    # The serpent's replay keys (its descriptor's, as simulate --help lists them) are keywords:
+    # links, drag and the per-link lists give the CLI's numbers; a key it does not take is named.
+    controls = np.array([[1.0, 0.5], [-1.0, -0.5], [1.0, 0.5]])
+    s = hl.simulate("serpent", controls, links=2, drag="isotropic", mass=[1.0, 2.0], coeff=0.5 * np.ones(2))
+    assert s["failure"] is None and s["x_I"].shape == (4, 2)
+    path = tmp_path / "g.csv"
+    path.write_text("u1,u2\n1,0.5\n-1,-0.5\n1,0.5\n")
+    out = subprocess.run([CLI, "simulate", "--links", "2", "--drag", "isotropic", "--mass", "1,2", "--coeff", "0.5",
+                          "--controls", str(path)], check=True, capture_output=True, text=True).stdout.splitlines()
+    assert out[0] == "seg,t,x,y,x_dot,y_dot"
+    for line, t, xe in zip(out[1:], s["t"], s["x_E"]):
+        f = [float(v) for v in line.split(",")]
+        assert f[1] == t and f[2:6] == list(xe[:4])
+    with pytest.raises(ValueError, match="links: not a key simulate takes for system 'brockett'"):
+        hl.simulate("brockett", controls[:, :2], links=3)
+    with pytest.raises(ValueError, match="simulate cannot replay controls on 'scooter'"):
+        hl.simulate("scooter", controls[:, :2])
+
+
 def test_system_objects_are_not_leaked_over_1000_calls():
     sys_obj = PyBrockett()
     sys_obj.name = "py-refcount"

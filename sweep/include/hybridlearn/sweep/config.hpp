@@ -59,6 +59,7 @@ struct SweepPoint {
   IntegratorSpec integrator;
   std::string shape_key;  // learners of points with equal keys may share a batch
   std::string summary;    // the system's shape in words ("eta=4 k=32")
+  RateDisplay rate_display;  // how train prints a rate (SystemBuild::rate_display)
 };
 
 enum class SeedScheme : std::uint8_t {

@@ -43,6 +43,12 @@ class SystemKeys {
 // Equal systems are built once, so that their learners can share a batch (one system object).
 using SystemCache = std::map<std::string, std::shared_ptr<const HybridSystem>>;
 
+// train also prints a rate in a unit that reads better (the scooter: m/s, also as cm/s).
+struct RateDisplay {
+  std::string unit, shown_unit;  // "m/s", "cm/s"
+  double scale = 0.0;            // shown = scale x rate; 0: rates are printed as they are
+};
+
 struct SystemBuild {
   std::shared_ptr<const HybridSystem> system;
   std::function<LearningProblem(std::uint64_t seed)> make_problem;  // thread-safe
@@ -50,6 +56,24 @@ struct SystemBuild {
   std::string summary;          // the shape in words for train's header ("eta=4 k=32")
   LearnerDefaults learner_defaults = nullptr;  // applied after the mode, before explicit keys
   std::string default_integrator = "dopri";
+  RateDisplay rate_display{};
+};
+
+// A replay's list keys (the serpent's per-link length, mass, coeff): one value means every link.
+using ReplayLists = std::map<std::string, std::vector<double>>;
+
+// How `hybridlearn simulate` (and Python's simulate) replays a recorded controller sequence on
+// the system (sweep/replay.hpp): the controls run in a fixed world whose boundaries never move.
+struct ReplayDescriptor {
+  std::vector<std::string> system_keys;  // the system's keys that shape what is replayed (serpent: links, drag)
+  std::vector<std::pair<std::string, std::string>> lists;  // the replay's own keys, lists of reals: name, doc
+  // The world minus its controllers: boundaries (at their offset_max, unless simulate's
+  // `offsets`), parameters, initial state. Throws ValidationError naming a list key.
+  std::function<LearningProblem(std::shared_ptr<const HybridSystem> system, const ReplayLists& lists)> world;
+  // What simulate prints after seg,t: columns.size() state rows from row 0 (prints_internal)
+  // or from x_E's first row, under these names.
+  bool prints_internal = false;
+  std::vector<std::string> columns;
 };
 
 struct SystemDescriptor {
@@ -59,6 +83,7 @@ struct SystemDescriptor {
   // A closure, so that a system defined at run time (a Python one, python/py_system.cpp) can
   // carry its callables.
   std::function<SystemBuild(const SystemKeys& keys, SystemCache& cache)> build;
+  ReplayDescriptor replay{};  // replay.world null: simulate cannot replay on this system
 };
 
 // Every registered system: the built-in ones (Brockett, the serpent, the scooter), then those
@@ -80,9 +105,14 @@ std::shared_ptr<const S> cached_system(SystemCache& cache, const std::string& ke
   return std::static_pointer_cast<const S>(slot);
 }
 
-// The built-in descriptors, each defined beside its system.
-const SystemDescriptor& brockett_descriptor();
-const SystemDescriptor& serpent_descriptor();
-const SystemDescriptor& scooter_descriptor();
+// A built-in system: its source, systems/src/<file>.cpp, defines its descriptor with a line that
+// starts with the macro,
+//   HYBRIDLEARN_BUILT_IN_SYSTEM(serpent, 2) { static const SystemDescriptor d = ...; return d; }
+// CMake finds these lines in systems/src/*.cpp and generates the list the registry starts from
+// (built_in_systems.cpp in the build tree), ordered by the second argument, so adding a system
+// edits no central list (docs/systems.md, "Adding a system").
+#define HYBRIDLEARN_BUILT_IN_SYSTEM(name, order) const SystemDescriptor& built_in_##name##_system()
+// The generated list, in that order.
+std::vector<SystemDescriptor> built_in_systems();
 
 }  // namespace hybridlearn
