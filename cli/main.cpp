@@ -3,13 +3,17 @@
 // a message naming the flag or value at fault.
 #include <malloc.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "hybridlearn/base/error.hpp"
 #include "hybridlearn/base/simd_target.hpp"
+#include "hybridlearn/core/schema.hpp"
 #include "hybridlearn/sweep/config.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "mpi_sweep.hpp"
@@ -35,6 +39,27 @@ std::string version_text() {
   return std::string("hybridlearn ") + HYBRIDLEARN_VERSION + " (" + HYBRIDLEARN_GIT_COMMIT + ")\nsimd: " + simd;
 }
 
+}  // namespace
+
+namespace {
+// "--checkpoint-hits: renamed --evaluate-every ..." for a flag renamed since 0.1 (schema.hpp
+// renamed_keys, and train's --checkpoints file), else "".
+std::string renamed_flag(int argc, char** argv) {
+  auto flag_of = [](const std::string& path) {
+    std::string f = "--" + path.substr(path.find('.') + 1);
+    std::replace(f.begin(), f.end(), '_', '-');
+    return f;
+  };
+  std::vector<std::pair<std::string, std::string>> renamed{{"--checkpoints", "--evaluations"}};
+  for (const hl::RenamedKey& r : hl::renamed_keys()) renamed.emplace_back(flag_of(r.old_path), flag_of(r.new_path));
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i], name = arg.substr(0, arg.find('='));
+    for (const auto& [old, now] : renamed)
+      if (name == old) return old + ": renamed " + now + " (\"checkpoint\" meant two things: greedy evaluations are --evaluate-every "
+                                                     "and --evaluations, snapshots --snapshot-interval)";
+  }
+  return "";
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -75,6 +100,10 @@ int main(int argc, char** argv) {
   hl::cli::RobotEmulatorOptions eo;
   auto* emu = app.add_subcommand("robot-emulator", "Simulate the robot on a pseudo-terminal for `hybridlearn robot --port`");
   hl::cli::add_robot_emulator_options(*emu, eo);
+  if (const std::string old = renamed_flag(argc, argv); !old.empty()) {
+    std::fprintf(stderr, "hybridlearn: error: %s\n", old.c_str());
+    return 2;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

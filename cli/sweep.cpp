@@ -104,8 +104,8 @@ void add_sweep_options(CLI::App& sub, SweepCliOptions& o) {
   sub.add_flag("--resume", o.resume, "Continue the sweep in OUT: skip the learners already in its results.csv");
   sub.add_flag("--quiet", o.quiet, "No progress output");
   sub.add_option("--flush-interval", o.flush_interval, "Seconds between rewrites of results.csv")->capture_default_str();
-  sub.add_option("--checkpoint-interval", o.checkpoint_interval,
-                 "Seconds between in-flight snapshots of running batches (default: output.checkpoint_interval, 60; "
+  sub.add_option("--snapshot-interval", o.snapshot_interval,
+                 "Seconds between in-flight snapshots of running batches (default: output.snapshot_interval, 60; "
                  "0: only on SIGTERM/SIGINT)");
 }
 
@@ -120,11 +120,11 @@ int run_sweep_command(const SweepCliOptions& o) {
   if (o.batch < 0) throw ValidationError("--batch", "must be >= 0");
   if (!(o.flush_interval >= 0) || !std::isfinite(o.flush_interval))
     throw ValidationError("--flush-interval", "must be finite and >= 0");
-  if (o.checkpoint_interval && !(*o.checkpoint_interval >= 0 && std::isfinite(*o.checkpoint_interval)))
-    throw ValidationError("--checkpoint-interval", "must be finite and >= 0");
+  if (o.snapshot_interval && !(*o.snapshot_interval >= 0 && std::isfinite(*o.snapshot_interval)))
+    throw ValidationError("--snapshot-interval", "must be finite and >= 0");
   const SweepConfig config = parse_sweep_config(o.config);
   SweepOptions so;
-  if (o.checkpoint_interval) so.checkpoint_interval_s = *o.checkpoint_interval;
+  if (o.snapshot_interval) so.snapshot_interval_s = *o.snapshot_interval;
   so.snapshot_now = &g_stop;
   so.out_dir = o.out;
   so.threads = o.threads;

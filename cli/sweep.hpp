@@ -18,7 +18,7 @@ struct SweepCliOptions {
   bool resume = false;
   bool quiet = false;
   double flush_interval = 1.0;
-  std::optional<double> checkpoint_interval;  // unset: the config's output.checkpoint_interval
+  std::optional<double> snapshot_interval;  // unset: the config's output.snapshot_interval
   std::string command_line;
 };
 struct MergeCliOptions {

@@ -46,7 +46,7 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
                                  : "not converged within " + std::to_string(p.max_hits) + " hits";
   line += r.steady ? ", steady from hit " + std::to_string(r.steady_iterations) : ", not steady";
   char buf[256];
-  if (p.checkpoint_hits > 0) {
+  if (p.evaluate_every > 0) {
     std::snprintf(buf, sizeof buf, ", rate >= %g held from hit ", p.target_rate);
     line += r.hits_to_target >= 0 ? buf + std::to_string(r.hits_to_target) : ", target rate not held";
   }
@@ -89,27 +89,27 @@ void print_summary(const Tally& t, int trials, const RateDisplay& rd, const std:
 }
 
 void print_target_summary(const Tally& t, const LearnerParams& p) {
-  std::printf("checkpoints every %ld hits: %zu of %zu trials held rate >= %g (mean from hit %.0f)\n", p.checkpoint_hits,
+  std::printf("evaluations every %ld hits: %zu of %zu trials held rate >= %g (mean from hit %.0f)\n", p.evaluate_every,
               t.target_hits.size(), t.rates.size(), p.target_rate, mean_of(t.target_hits));
 }
 
-// learner,seed,hit,greedy_rate: each learner's checkpoint evaluations, then its final one.
-void write_checkpoints(const std::string& path, const LearnerParams& p, const std::vector<LaneResult>& results) {
+// learner,seed,hit,greedy_rate: each learner's evaluations during learning, then its final one.
+void write_evaluations(const std::string& path, const LearnerParams& p, const std::vector<LaneResult>& results) {
   std::ofstream out(path, std::ios::binary);
   out << "learner,seed,hit,greedy_rate,final\n";
   char buf[64];
   for (std::size_t i = 0; i < results.size(); ++i) {
     const LaneResult& r = results[i];
     const std::string who = std::to_string(i) + "," + std::to_string(r.seed) + ",";
-    for (std::size_t j = 0; j < r.checkpoint_rates.size(); ++j) {
-      std::snprintf(buf, sizeof buf, "%.17g", r.checkpoint_rates[j]);
-      out << who << (static_cast<long>(j) + 1) * p.checkpoint_hits << "," << buf << ",0\n";
+    for (std::size_t j = 0; j < r.evaluation_rates.size(); ++j) {
+      std::snprintf(buf, sizeof buf, "%.17g", r.evaluation_rates[j]);
+      out << who << (static_cast<long>(j) + 1) * p.evaluate_every << "," << buf << ",0\n";
     }
     std::snprintf(buf, sizeof buf, "%.17g", r.greedy_rate);
     if (!r.failed()) out << who << r.learning_hits << "," << buf << ",1\n";
   }
   out.close();
-  if (!out) throw ValidationError("--checkpoints", "cannot write '" + path + "'");
+  if (!out) throw ValidationError("--evaluations", "cannot write '" + path + "'");
 }
 
 void write_results(const std::string& path, const SweepConfig& c, const std::vector<std::string>& rows) {
@@ -159,15 +159,15 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
   sub.add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
   sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit of the first learner to this file");
   sub.add_option("--results", o.results, "Write every learner's row, as a sweep's results.csv has it, to this file");
-  sub.add_option("--checkpoints", o.checkpoints,
-                 "Write every learner's checkpoint rates (needs --checkpoint-hits > 0) to this CSV file");
+  sub.add_option("--evaluations", o.evaluations,
+                 "Write every learner's evaluation rates (needs --evaluate-every > 0) to this CSV file");
 }
 
 int run_train(const TrainOptions& o) {
   const SweepConfig c = train_config(o);
   const SweepPoint& pt = c.points[0];
-  if (!o.checkpoints.empty() && pt.params.checkpoint_hits <= 0)
-    throw ValidationError("--checkpoints", "needs --checkpoint-hits > 0");
+  if (!o.evaluations.empty() && pt.params.evaluate_every <= 0)
+    throw ValidationError("--evaluations", "needs --evaluate-every > 0");
   std::vector<int> all(static_cast<std::size_t>(c.trials));
   for (int i = 0; i < c.trials; ++i) all[static_cast<std::size_t>(i)] = i;
   std::vector<LaneResult> results(all.size());
@@ -184,7 +184,7 @@ int run_train(const TrainOptions& o) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!o.results.empty()) write_results(o.results, c, rows);
   const LearnerParams& p = pt.params;
-  if (!o.checkpoints.empty()) write_checkpoints(o.checkpoints, p, results);
+  if (!o.evaluations.empty()) write_evaluations(o.evaluations, p, results);
 
   const std::string system = to_string(pt.settings.at("system.name").value);
   const auto mode_it = pt.settings.find("learner.mode");
@@ -217,7 +217,7 @@ int run_train(const TrainOptions& o) {
     if (c.trials <= 20 || o.list_trials) std::printf("trial %d (seed %llu): %s\n", i + 1, seed, line.c_str());
   }
   if (c.trials > 1) print_summary(t, c.trials, rd, refs);
-  if (p.checkpoint_hits > 0) print_target_summary(t, p);
+  if (p.evaluate_every > 0) print_target_summary(t, p);
   std::printf("wall time %.3f s (%ld learning updates, %.3g updates/s; %.1f integrator steps and %.1f right-hand "
               "sides per update, evaluation included)\n",
               wall, t.hits, t.hits / wall, static_cast<double>(t.steps) / std::max(1L, t.hits),

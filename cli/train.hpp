@@ -17,7 +17,7 @@ struct TrainOptions {
   int threads = 0;
   std::string trace;    // learner 0's per-hit trace
   std::string results;  // results.csv rows of every learner (the sweep's format)
-  std::string checkpoints;  // every learner's checkpoint rates (learner.checkpoint_hits)
+  std::string evaluations;  // every learner's evaluation rates (learner.evaluate_every)
   bool list_trials = false;
   SchemaFlags flags;
 };

@@ -67,6 +67,8 @@ hl::Settings settings_of(const std::string& system, const py::dict& keys) {
     else if (const hl::KeySpec* l = find(hl::learner_key_specs(), key)) s["learner." + key] = hl::Setting{key_value(*l, v), 0};
     else if (key == "integrator") s["integrator.name"] = hl::Setting{key_value(*find(hl::integrator_keys(), "name"), v), 0};
     else if (const hl::KeySpec* i = find(hl::integrator_keys(), key)) s["integrator." + key] = hl::Setting{key_value(*i, v), 0};
+    else if (const std::string why = hl::renamed_key_reason("learner." + key); !why.empty())
+      throw py::value_error(key + ": " + why);
     else
       throw py::value_error(key + ": not a key of system '" + system + "', the learner or the integrator (expected one of " +
                             hl::key_names(d.keys) + "; " + hl::key_names(hl::learner_key_specs()) + "; integrator, rtol, atol)");

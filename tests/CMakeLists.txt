@@ -18,7 +18,7 @@ add_executable(hybridlearn_tests ${system_tests}
   integrators/integrator_agreement_test.cpp
   integrators/dopri_test.cpp
   integrators/simulator_test.cpp
-  integrators/checkpoint_test.cpp
+  integrators/evaluation_test.cpp
   integrators/snapshot_test.cpp
   drivers/trainer_test.cpp
   core/tuning_test.cpp
@@ -86,6 +86,16 @@ cli_fails(sweep_exists "already exists \\(add --resume" sweep ${PROJECT_SOURCE_D
 set_tests_properties(cli.sweep_exists cli.sweep_exists.exit PROPERTIES FIXTURES_REQUIRED sweep_smoke_dir)
 file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/typo.toml "[system]\nname = \"brockett\"\n[learner]\nalhpa = 0.5\n")
 cli_fails(sweep_typo "typo.toml:4: learner.alhpa: unknown key" sweep ${CMAKE_CURRENT_BINARY_DIR}/typo.toml --out ${CMAKE_CURRENT_BINARY_DIR}/typo)
+# "checkpoint" meant two things; its old keys and flags are refused with their new names.
+cli_fails(renamed_checkpoint_hits "--checkpoint-hits: renamed --evaluate-every" train --checkpoint-hits 20)
+cli_fails(renamed_checkpoints_file "--checkpoints: renamed --evaluations" train --checkpoints=c.csv)
+cli_fails(renamed_checkpoint_interval "--checkpoint-interval: renamed --snapshot-interval" sweep x.toml --checkpoint-interval 5)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/renamed.toml "[system]\nname = \"brockett\"\n[learner]\ncheckpoint_hits = 20\n")
+cli_fails(sweep_renamed_learner_key "renamed.toml:4: learner.checkpoint_hits: renamed learner.evaluate_every" sweep
+          ${CMAKE_CURRENT_BINARY_DIR}/renamed.toml --out ${CMAKE_CURRENT_BINARY_DIR}/renamed)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/renamed_output.toml "[system]\nname = \"brockett\"\n[output]\ncheckpoint_interval = 5\n")
+cli_fails(sweep_renamed_output_key "renamed_output.toml:4: output.checkpoint_interval: renamed output.snapshot_interval" sweep
+          ${CMAKE_CURRENT_BINARY_DIR}/renamed_output.toml --out ${CMAKE_CURRENT_BINARY_DIR}/renamed_output)
 cli_fails(sweep_bad_shard "--shard: expected 0 <= I < N, got '3/3'" sweep ${PROJECT_SOURCE_DIR}/examples/sweeps/smoke.toml --shard 3/3)
 cli_fails(merge_missing "cannot read" merge ${CMAKE_CURRENT_BINARY_DIR}/no_such_sweep)
 add_test(NAME sweep.determinism COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.sh ${HL}

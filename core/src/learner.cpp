@@ -251,7 +251,7 @@ void Learner::evaluating_hit(LearnerBatch& b, const Hit& h) {
   if (e >= P.eval_burn_in_hits + P.eval_hits) {
     b.fill_result(h.lane);
     b.results[L].greedy_rate = (h.r - b.eval_r0[L]) / (h.t - b.eval_t0[L]);
-    if (P.checkpoint_hits > 0) b.results[L].hits_to_target = target_run(b, h.lane, b.results[L].greedy_rate);
+    if (P.evaluate_every > 0) b.results[L].hits_to_target = target_run(b, h.lane, b.results[L].greedy_rate);
     b.phase[L] = LanePhase::done;
     trace_hit(b, h, b.hits[L] + e, Decision{b.xi[L], false, 0.0}, true);
     return;

@@ -1,4 +1,4 @@
-// Run control: pausing a batch for checkpoints and snapshots, and train(), which drives a batch
+// Run control: pausing a batch for evaluations and snapshots, and train(), which drives a batch
 // from its start (or a snapshot) to its results.
 #include <limits>
 #include <vector>
@@ -31,25 +31,25 @@ void pause_lane(LearnerBatch& b, int lane) {
 }
 }  // namespace
 
-// After a hit: a checkpoint (LearnerParams::checkpoint_hits) leaves the lane waiting, its next
+// After a hit: an evaluation (LearnerParams::evaluate_every) leaves the lane waiting, its next
 // segment chosen, until train() has evaluated a copy of it (the hit that ends learning is none:
 // the final evaluation measures that policy); a due snapshot pauses every lane at its next hit.
 void Learner::pause_at_hit(LearnerBatch& b, int lane) {
   const auto L = static_cast<std::size_t>(lane);
-  const long every = b.params(lane).checkpoint_hits;
+  const long every = b.params(lane).evaluate_every;
   const LanePhase ph = b.phase[L];
-  if (every > 0 && b.hits[L] % every == 0 && (ph == LanePhase::learning || ph == LanePhase::tuning) && !b.checkpoint_due[L]) {
-    b.checkpoint_due[L] = 1;
+  if (every > 0 && b.hits[L] % every == 0 && (ph == LanePhase::learning || ph == LanePhase::tuning) && !b.evaluation_due[L]) {
+    b.evaluation_due[L] = 1;
     pause_lane(b, lane);
   }
   if (pausing_) pause_lane(b, lane);
 }
 
 namespace {
-// The paused lanes' checkpoints: one batch of copies evaluates them all (the same integrator;
+// The paused lanes' evaluations: one batch of copies evaluates them all (the same integrator;
 // its per-lane state lives in the batch, so the originals resume exactly), and each original
 // records its rate.
-void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
+void run_due_evaluations(LearnerBatch& b, std::span<const int> lanes, SegmentIntegrator& integrator) {
   LearnerBatch copy = b.clone_lanes(lanes);
   Learner evaluator;
   for (int c = 0; c < copy.lanes(); ++c) evaluator.begin_frozen_evaluation(copy, c);
@@ -58,7 +58,7 @@ void evaluate_checkpoints(LearnerBatch& b, std::span<const int> lanes, SegmentIn
     const LaneResult& r = copy.results[static_cast<std::size_t>(c)];
     const double rate = r.failed() ? std::numeric_limits<double>::quiet_NaN() : r.greedy_rate;
     const int l = lanes[static_cast<std::size_t>(c)];
-    b.results[static_cast<std::size_t>(l)].checkpoint_rates.push_back(rate);
+    b.results[static_cast<std::size_t>(l)].evaluation_rates.push_back(rate);
     target_run(b, l, rate);
   }
 }
@@ -82,9 +82,9 @@ void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace,
   while (true) {  // the batch stands still: every lane paused or done
     const std::vector<int> paused = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.phase[l] == LanePhase::paused; });
     if (paused.empty()) return;
-    const std::vector<int> due = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.checkpoint_due[l] != 0; });
-    if (!due.empty()) evaluate_checkpoints(batch, due, integrator);
-    for (int l : due) batch.checkpoint_due[static_cast<std::size_t>(l)] = 0;
+    const std::vector<int> due = lanes_where(batch, [](const LearnerBatch& b, std::size_t l) { return b.evaluation_due[l] != 0; });
+    if (!due.empty()) run_due_evaluations(batch, due, integrator);
+    for (int l : due) batch.evaluation_due[static_cast<std::size_t>(l)] = 0;
     if (control && learner.pausing()) {
       if (control->save) {
         control->save(batch);

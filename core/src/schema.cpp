@@ -212,4 +212,18 @@ std::string markdown_table(const std::vector<KeySpec>& keys, std::string_view se
   return s;
 }
 
+const std::vector<RenamedKey>& renamed_keys() {
+  static const std::vector<RenamedKey> renamed{{"learner.checkpoint_hits", "learner.evaluate_every"},
+                                               {"output.checkpoint_interval", "output.snapshot_interval"}};
+  return renamed;
+}
+
+std::string renamed_key_reason(const std::string& path) {
+  for (const RenamedKey& r : renamed_keys())
+    if (r.old_path == path)
+      return "renamed " + r.new_path + " (\"checkpoint\" meant two things: greedy evaluations are learner.evaluate_every, "
+             "snapshots output.snapshot_interval)";
+  return "";
+}
+
 }  // namespace hybridlearn

@@ -68,6 +68,7 @@ class Parser {
     const std::string sec = path.substr(0, dot), key = path.substr(dot + 1);
     if (sec == "learner") {
       if (auto* k = find_key(learner_key_specs(), key)) return k->type;
+      if (const std::string why = renamed_key_reason(path); !why.empty()) fail(line, path, why);
       fail(line, path, "unknown learner key (expected one of " + key_names(learner_key_specs()) + ")");
     }
     if (sec == "integrator") {
@@ -91,6 +92,7 @@ class Parser {
       KeyType kind;
       if (keys) {
         const KeySpec* spec = find_key(*keys, key);
+        if (!spec && !renamed_key_reason(path).empty()) fail(line_of(v), path, renamed_key_reason(path));
         if (!spec) fail(line_of(v), path, "unknown key (expected one of " + key_names(*keys) + ")");
         kind = spec->type;
       } else {
@@ -148,14 +150,14 @@ class Parser {
       const std::string okey(ok.str());
       if (okey == "wall_time") {
         c.wall_time = std::get<bool>(scalar(ov, KeyType::boolean, "output.wall_time"));
-      } else if (okey == "checkpoint_interval") {
-        const ConfigValue v = scalar(ov, KeyType::real, "output.checkpoint_interval");
+      } else if (okey == "snapshot_interval") {
+        const ConfigValue v = scalar(ov, KeyType::real, "output.snapshot_interval");
         try {
-          check_value(*find_key(sweep_output_keys(), "checkpoint_interval"), v);
+          check_value(*find_key(sweep_output_keys(), "snapshot_interval"), v);
         } catch (const ValidationError& e) {
-          fail(line_of(ov), "output.checkpoint_interval", e.reason());
+          fail(line_of(ov), "output.snapshot_interval", e.reason());
         }
-        c.checkpoint_interval_s = as_real(v);
+        c.snapshot_interval_s = as_real(v);
       } else if (okey == "traces") {
         const toml::array* a = ov.as_array();
         if (!a) fail(line_of(ov), "output.traces", "expected an array of learner indices, got " + type_name(ov));
@@ -165,6 +167,7 @@ class Parser {
           c.traces.push_back(static_cast<int>(idx));
         }
       } else {
+        if (const std::string why = renamed_key_reason("output." + okey); !why.empty()) fail(line_of(ov), "output." + okey, why);
         fail(line_of(ov), "output." + okey, "unknown key (expected one of " + key_names(sweep_output_keys()) + ")");
       }
     }

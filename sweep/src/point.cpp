@@ -178,9 +178,9 @@ const std::vector<KeySpec>& sweep_output_keys() {
     return std::vector<KeySpec>{traces,
                                 key_bool("wall_time", true, "write the wall_s column (false: results.csv is "
                                                             "bit-identical run to run)"),
-                                key_real("checkpoint_interval", 60.0,
+                                key_real("snapshot_interval", 60.0,
                                          "seconds between in-flight snapshots of running batches (0: only on SIGTERM/SIGINT); "
-                                         "--checkpoint-interval overrides it",
+                                         "--snapshot-interval overrides it",
                                          0, std::numeric_limits<double>::infinity(), false, true)};
   }();
   return keys;

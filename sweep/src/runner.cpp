@@ -322,7 +322,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     ro.trace_dir = dir + "/traces";
     ro.cancel = o.cancel;
     ro.snapshots = &snapshots;
-    ro.snapshot_interval_s = o.checkpoint_interval_s >= 0.0 ? o.checkpoint_interval_s : c.checkpoint_interval_s;
+    ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : c.snapshot_interval_s;
     ro.snapshot_now = o.snapshot_now;
     ro.after_batch = [&] {
       if (w.flush_if_due()) snapshots.prune(in_results);

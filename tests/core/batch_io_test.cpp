@@ -316,7 +316,7 @@ TEST(BatchIo, ResultRecordKeepsItsHistoricLayout) {
     put(std::int64_t{r.integrator_steps}), put(std::int64_t{r.rhs_evals}), put(std::int64_t{r.corner_fallbacks});
     put(std::int64_t{r.tune_trials}), put(std::int64_t{r.tune_accepted}), put(r.tune_rate), put(std::int64_t{r.tune_start});
     put(std::uint8_t{r.steady}), put(std::int64_t{r.steady_iterations});
-    put(std::uint64_t{r.checkpoint_rates.size()}), put(r.checkpoint_rates), put(std::int64_t{r.hits_to_target});
+    put(std::uint64_t{r.evaluation_rates.size()}), put(r.evaluation_rates), put(std::int64_t{r.hits_to_target});
     put(std::uint8_t{r.failed()}), put(static_cast<std::uint32_t>(r.failure.size())), put(r.failure);
   }
   std::stringstream file;

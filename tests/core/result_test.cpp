@@ -23,7 +23,7 @@ TEST(ResultList, ColumnsFollowTheListAndWallTimeIsOptional) {
   EXPECT_EQ(untimed.back(), "failure");
   EXPECT_EQ(timed.size(), untimed.size() + 1);
   EXPECT_EQ(timed[timed.size() - 2], "wall_s");
-  for (const auto& n : untimed) EXPECT_NE(n, "checkpoint_rates");  // not a column
+  for (const auto& n : untimed) EXPECT_NE(n, "evaluation_rates");  // not a column
 }
 
 LaneResult sample() {

@@ -35,7 +35,7 @@ LearnerBatch make_batch(const Case& c, int lanes) {
   p.tune_after_hits = 100;
   p.eval_burn_in_hits = 20;
   p.eval_hits = 100;
-  p.checkpoint_hits = 250;  // checkpoints and snapshots together
+  p.evaluate_every = 250;  // evaluations and snapshots together
   if (!c.serpent) return testing::brockett_batch(lanes, 4, 32, p);
   static const auto sys = std::make_shared<const SerpentSystem>(3);
   SerpentSetup setup;
@@ -62,7 +62,7 @@ void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>
     EXPECT_EQ(a[l].rhs_evals, b[l].rhs_evals) << what << " lane " << l;
     EXPECT_EQ(a[l].tune_accepted, b[l].tune_accepted) << what << " lane " << l;
     EXPECT_EQ(a[l].steady_iterations, b[l].steady_iterations) << what << " lane " << l;
-    EXPECT_EQ(a[l].checkpoint_rates, b[l].checkpoint_rates) << what << " lane " << l;
+    EXPECT_EQ(a[l].evaluation_rates, b[l].evaluation_rates) << what << " lane " << l;
     EXPECT_TRUE(same_bits(a[l].greedy_rate, b[l].greedy_rate)) << what << " lane " << l;
     EXPECT_TRUE(same_bits(a[l].sim_time, b[l].sim_time)) << what << " lane " << l;
   }

@@ -113,7 +113,7 @@ def write_rows(tmp_path, trials):
 
 def test_help_lists_every_key_with_its_default():
     doc = hl.train.__doc__
-    for key in ("alpha = 0.75", "checkpoint_hits = 0", "links", "boundaries", "rtol"):
+    for key in ("alpha = 0.75", "evaluate_every = 0", "links", "boundaries", "rtol"):
         assert key in doc
 
 

@@ -21,7 +21,7 @@ mid=0
 for k in 1 2 3 4 5; do
   d=$work/kill-$k
   delay_ms=$(( 200 + RANDOM % (full_s > 400 ? full_s - 300 : 100) ))
-  "$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --checkpoint-interval "$interval" > /dev/null &
+  "$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --snapshot-interval "$interval" > /dev/null &
   pid=$!
   sleep "$(printf '%d.%03d' $((delay_ms / 1000)) $((delay_ms % 1000)))"
   kill -KILL "$pid" 2>/dev/null || true

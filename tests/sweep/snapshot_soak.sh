@@ -17,7 +17,7 @@ while [ "$cycles" -lt 20 ]; do
   delay_ms=$(( 60 + RANDOM % 400 ))
   resume=()
   [ -f "$d/manifest.json" ] && resume=(--resume)
-  "$hl" sweep "$cfg" --out "$d" "${resume[@]}" --quiet --threads "$threads" --checkpoint-interval 0.05 \
+  "$hl" sweep "$cfg" --out "$d" "${resume[@]}" --quiet --threads "$threads" --snapshot-interval 0.05 \
     > /dev/null 2>> "$work/stderr.log" &
   pid=$!
   sleep "0.$(printf '%03d' "$delay_ms")"

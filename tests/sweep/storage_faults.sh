@@ -24,7 +24,7 @@ expect_fault() {  # name, dir, expected words; the sweep's exit status in $rc, i
 # 1. ulimit -f: results.csv and manifest.json (a few KB) fit, a snapshot (MBs) does not.
 d=$work/fsize
 rc=0
-( ulimit -f 256; exec "$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --checkpoint-interval 0.05 ) 2> "$d.err" || rc=$?
+( ulimit -f 256; exec "$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --snapshot-interval 0.05 ) 2> "$d.err" || rc=$?
 expect_fault "file-size limit" "$d" "File too large"
 [ -z "$(ls "$d"/snapshots/*.tmp 2>/dev/null)" ] || { echo "file-size limit: a temporary file was left"; exit 1; }
 "$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null
@@ -37,7 +37,7 @@ echo "file-size limit: exit 2 naming the snapshot and EFBIG, files intact, resum
 d=$work/unwritable
 rc=0
 mkdir -p "$d" && echo "not a directory" > "$d/snapshots"
-"$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --checkpoint-interval 0.05 2> "$d.err" || rc=$?
+"$hl" sweep "$cfg" --out "$d" --quiet --threads 2 --snapshot-interval 0.05 2> "$d.err" || rc=$?
 expect_fault "unwritable snapshot directory" "$d" "Not a directory\|cannot create\|cannot write\|cannot rename\|No such file\|File exists"
 rm "$d/snapshots"
 "$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null

@@ -23,7 +23,7 @@
 namespace hybridlearn {
 
 // tuning: converged, Q frozen, the cycle's parameters tuned (LearnerParams::tune_*), then evaluating.
-// paused: waiting at a hit, for a checkpoint (LearnerParams::checkpoint_hits: a copy of the lane
+// paused: waiting at a hit, for an evaluation (LearnerParams::evaluate_every: a copy of the lane
 // evaluates its greedy policy) or a snapshot (TrainControl); train() then returns it to
 // resume_phase. Not active.
 enum class LanePhase : std::uint8_t { learning, tuning, evaluating, done, failed, paused };
@@ -107,7 +107,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(win_prev_rate, double, 1, 0.0, state, "(1) steady check: the last window's reward rate (0: none, or it explored)") \
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
   X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a paused lane returns to")            \
-  X(checkpoint_due, std::uint8_t, 1, 0, state, "(1) the lane paused at a checkpoint that is not yet evaluated") \
+  X(evaluation_due, std::uint8_t, 1, 0, state, "(1) the lane paused for an evaluation not yet run") \
   /* ---- statistics / convergence ---- */                                                                   \
   X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
   X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \
@@ -118,7 +118,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(steps, std::int64_t, 1, 0, stat, "(1) integrator steps")                                                 \
   X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \
   X(corner_fallbacks, std::int64_t, 1, 0, stat, "(1) hits with no controller inward at every near face") \
-  X(target_since, std::int64_t, 1, -1, stat, "(1) first checkpoint of the current run at >= target_rate (-1: the last was below)")
+  X(target_since, std::int64_t, 1, -1, stat, "(1) first evaluation of the current run at >= target_rate (-1: the last was below)")
 
 // The cycle tuning's buffers (core/src/tuning.cpp; parameter ids: offset i, eta + angle i,
 // 2 eta + controller a), the same X(...) form. All of it is state or stat: a run that is saved
@@ -214,7 +214,7 @@ class LearnerBatch {
   // evaluations' fields and those the drivers set: pct_*, wall_s, finished).
   void fill_result(int lane);
   // A new batch of copies of the listed lanes, every buffer and parameter as it is now (lane c of
-  // the copy = lanes[c]): a checkpoint evaluates such a copy while the original waits.
+  // the copy = lanes[c]): an evaluation runs on such a copy while the original waits.
   LearnerBatch clone_lanes(std::span<const int> lanes) const;
 
   std::vector<LaneResult> results;  // (lanes) preallocated result slots

@@ -41,7 +41,7 @@ class TraceSink {
 // Snapshots of a running batch (docs/reliability.md, "In-flight snapshots"). When one is due,
 // every lane pauses at its next hit; once the whole batch stands still, `save` sees it. A batch
 // loaded from what it wrote continues exactly where this one did (train with resumed = true),
-// because pausing is invisible to the learners (as at a checkpoint).
+// because pausing is invisible to the learners (as at an evaluation).
 struct TrainControl {
   std::function<void(const LearnerBatch&)> save;  // null: `now` only stops, nothing is written
   double interval_s = 0.0;                 // save every this many seconds of wall time (0: only on `now`)
@@ -70,7 +70,7 @@ class Learner final : public HitHandler {
   bool pausing() const noexcept { return pausing_; }
   void saved();  // the snapshot is written: the next one is due interval_s from now
   // Starts the frozen greedy evaluation from where the lane stands (a copy of a lane paused at a
-  // checkpoint, or a policy search's candidate at its initial state); its result's greedy_rate
+  // evaluation, or a policy search's candidate at its initial state); its result's greedy_rate
   // is the rate measured.
   void begin_frozen_evaluation(LearnerBatch& b, int lane);
   // (The pair and value variances, the caches and Q's one writer, set_q, are LearnerBatch's.)
@@ -133,7 +133,7 @@ int cycle_period(const LearnerBatch& b, int lane, long last, int window);
 long target_run(LearnerBatch& b, int lane, double rate);
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results; lanes
-// with checkpoints pause at each one while train() evaluates copies of them. With a control, it
+// with evaluations pause at each one while train() evaluates copies of them. With a control, it
 // also saves snapshots, and may stop early (control->stopped).
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr,
            TrainControl* control = nullptr);

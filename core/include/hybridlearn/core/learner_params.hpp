@@ -69,11 +69,11 @@ struct LearnerParams {
   long eval_hits = 2000;               // ... then the hits the long-run rate is measured over
   double corner_eps = 1e-4;            // a face within corner_eps * (box width) of the state is "at" it
   double max_segment_time = 1e6;       // a segment longer than this fails the lane
-  // Checkpoints (hits_to_target): every checkpoint_hits learning hits, a copy of the lane evaluates
+  // Evaluations (hits_to_target): every evaluate_every learning hits, a copy of the lane evaluates
   // the frozen greedy policy in force (eval_burn_in_hits + eval_hits, as the final evaluation); the
-  // learner itself goes on untouched. hits_to_target is the first checkpoint from which every
-  // later one, and the final evaluation, rates at least target_rate. 0: no checkpoints.
-  long checkpoint_hits = 0;
+  // learner itself goes on untouched. hits_to_target is the first evaluation from which every
+  // later one, and the final evaluation, rates at least target_rate. 0: no evaluations.
+  long evaluate_every = 0;
   double target_rate = 0.0;
 
   // Cycle tuning, beyond the paper (modes oriented and adaptive; docs/algorithm.md "Beyond the

@@ -61,7 +61,7 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
     "1 when two consecutive quiet windows gained reward at agreeing rates (docs/algorithm.md, \"Steady\")")        \
   X(steady_iterations, long, hits, always, 15, "the first hit of the first of those windows; empty when not steady") \
   X(hits_to_target, long, hits, always, 17,                                                                      \
-    "with `learner.checkpoint_hits` > 0: the first evaluation (in learning hits) from which every later one and "  \
+    "with `learner.evaluate_every` > 0: the first evaluation (in learning hits) from which every later one and "  \
     "greedy_rate reach `learner.target_rate`; empty when that never holds to the end, or without evaluations")     \
   X(wall_s, double, real, timed, -1, "wall time in seconds of the batch the learner ran in (its lanes share it)") \
   X(failure, std::string, text, always, 19, "why the lane failed (empty when it did not), CSV-quoted")            \
@@ -69,8 +69,8 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
   X(tune_accepted, long, count, never, 11, "... and kept")                                                       \
   X(tune_rate, double, real, never, 12, "the last kept cycle rate the tuning measured (0: no tuning)")           \
   X(tune_start, long, hits, never, 13, "learning hit at which tuning began (-1: never)")                          \
-  X(checkpoint_rates, std::vector<double>, rates, never, 16,                                                     \
-    "the frozen greedy rate at learning hits checkpoint_hits, 2 checkpoint_hits, ... (a failed evaluation: NaN)")  \
+  X(evaluation_rates, std::vector<double>, rates, never, 16,                                                     \
+    "the frozen greedy rate at learning hits evaluate_every, 2 evaluate_every, ... (a failed evaluation: NaN)")  \
   X(finished, bool, flag, never, -1, "the learner ran (false: cancelled before it started)")
 
 // A field's value before anything is known: -1 hits, NaN percentages; otherwise zero, false, ok or empty.

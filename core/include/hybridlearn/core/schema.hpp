@@ -70,6 +70,15 @@ std::string flag_of(std::string_view section, std::string_view name);
 const KeySpec* find_key(const std::vector<KeySpec>& keys, std::string_view name);
 std::string key_names(const std::vector<KeySpec>& keys);  // "alpha, gamma, ..."
 
+// Keys renamed since 0.1 ("checkpoint" meant both a greedy evaluation and a snapshot): a config,
+// flag or keyword argument with an old name is refused with the new one, never ignored.
+struct RenamedKey {
+  std::string old_path, new_path;  // "learner.checkpoint_hits", "learner.evaluate_every"
+};
+const std::vector<RenamedKey>& renamed_keys();
+// The reason for refusing an old path ("renamed learner.evaluate_every: ..."), or "" if it is not one.
+std::string renamed_key_reason(const std::string& path);
+
 // A Markdown table of keys (| key | type | default | range | meaning |), for docs and --help.
 std::string markdown_table(const std::vector<KeySpec>& keys, std::string_view section);
 

@@ -81,7 +81,7 @@ struct SweepConfig {
   bool wall_time = true;    // write the wall_s column (off: results.csv is bit-identical run to run)
   // Seconds between in-flight snapshots of running batches (sweep/snapshots.hpp); 0: only on
   // SIGTERM / SIGINT. Not part of the config hash: it changes no result.
-  double checkpoint_interval_s = 60.0;
+  double snapshot_interval_s = 60.0;
   std::vector<std::string> coord_names;  // one results column per grid key path
   std::vector<SweepPoint> points;
   std::string canonical_json;  // the resolved configuration (everything that affects results)

@@ -48,10 +48,10 @@ struct SweepOptions {
   double flush_interval_s = 1.0;
   const std::atomic<bool>* cancel = nullptr;  // set to stop after the running batches
   std::function<void(const SweepProgress&)> progress;
-  // In-flight snapshots (sweep/snapshots.hpp): every checkpoint_interval_s (< 0: the config's
-  // output.checkpoint_interval; 0: only when snapshot_now is set), and once snapshot_now is set
+  // In-flight snapshots (sweep/snapshots.hpp): every snapshot_interval_s (< 0: the config's
+  // output.snapshot_interval; 0: only when snapshot_now is set), and once snapshot_now is set
   // (SIGTERM, SIGINT), after which running batches stop.
-  double checkpoint_interval_s = -1.0;
+  double snapshot_interval_s = -1.0;
   const std::atomic<bool>* snapshot_now = nullptr;
   std::string command_line;  // recorded in manifest.json
   int mpi_ranks = 0;         // recorded in manifest.json (0: not under MPI)

@@ -1,7 +1,7 @@
-// Checkpoints (LearnerParams::checkpoint_hits, hits_to_target): a checkpoint evaluates a copy of
+// Evaluations (LearnerParams::evaluate_every, hits_to_target): an evaluation runs on a copy of
 // the lane and must leave the learner itself exactly as it would have run without it, for every
 // integrator; and the rate it measures must be that of an independent path, a learner whose
-// budget ends at the checkpoint.
+// budget ends at the evaluation.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -74,11 +74,11 @@ void expect_same_learner(const LaneResult& a, const LaneResult& b, const char* w
   EXPECT_TRUE(same_bits(a.sim_time, b.sim_time)) << what;
 }
 
-class Checkpoints : public ::testing::TestWithParam<Case> {};
+class Evaluations : public ::testing::TestWithParam<Case> {};
 
-// Every field of every lane bit-identical with and without checkpoints, in value mode and in the
+// Every field of every lane bit-identical with and without evaluations, in value mode and in the
 // tuning mode (adaptive: tuning state is copied and must not leak back), 1 and 5 lanes.
-TEST_P(Checkpoints, LeaveTheLearnerAsItWouldHaveRun) {
+TEST_P(Evaluations, LeaveTheLearnerAsItWouldHaveRun) {
   const Case c = GetParam();
   const long budget = c == Case::serpent_dopri ? 900 : 1500;
   for (const char* mode : {"value", "adaptive"}) {
@@ -88,60 +88,60 @@ TEST_P(Checkpoints, LeaveTheLearnerAsItWouldHaveRun) {
     for (int lanes : {1, 5}) {
       const auto plain = run(c, lanes, p);
       LearnerParams q = p;
-      q.checkpoint_hits = 70;
+      q.evaluate_every = 70;
       const auto checked = run(c, lanes, q);
       for (int l = 0; l < lanes; ++l) {
         SCOPED_TRACE(std::string(mode) + ", lane " + std::to_string(l) + " of " + std::to_string(lanes));
-        expect_same_learner(plain[l], checked[l], "with checkpoints");
-        EXPECT_TRUE(plain[l].checkpoint_rates.empty());
-        // One per checkpoint strictly before the end of learning.
-        EXPECT_EQ(static_cast<long>(checked[l].checkpoint_rates.size()), (checked[l].learning_hits - 1) / 70);
+        expect_same_learner(plain[l], checked[l], "with evaluations");
+        EXPECT_TRUE(plain[l].evaluation_rates.empty());
+        // One per evaluation strictly before the end of learning.
+        EXPECT_EQ(static_cast<long>(checked[l].evaluation_rates.size()), (checked[l].learning_hits - 1) / 70);
       }
     }
   }
 }
 
-// The rate at checkpoint H is the final greedy rate of the same learner with max_hits = H (its
+// The rate at evaluation H is the final greedy rate of the same learner with max_hits = H (its
 // first H hits are the same; it then evaluates the same frozen policy from the same state).
-TEST_P(Checkpoints, RateIsThatOfALearnerWhoseBudgetEndsThere) {
+TEST_P(Evaluations, RateIsThatOfALearnerWhoseBudgetEndsThere) {
   const Case c = GetParam();
   LearnerParams p = small(apply_mode({}, "value"), 500);
   p.post_convergence_hits = 1000000;  // learning ends at max_hits, never earlier
-  p.checkpoint_hits = 100;
+  p.evaluate_every = 100;
   const auto checked = run(c, 3, p);
   for (int j = 0; j < 4; ++j) {
     LearnerParams stop = p;
-    stop.checkpoint_hits = 0;
+    stop.evaluate_every = 0;
     stop.max_hits = 100L * (j + 1);
     const auto stopped = run(c, 3, stop);
     for (int l = 0; l < 3; ++l) {
-      ASSERT_EQ(checked[l].checkpoint_rates.size(), 4u);
-      EXPECT_TRUE(same_bits(checked[l].checkpoint_rates[static_cast<std::size_t>(j)], stopped[l].greedy_rate))
-          << "lane " << l << " at hit " << stop.max_hits << ": " << checked[l].checkpoint_rates[j] << " vs "
+      ASSERT_EQ(checked[l].evaluation_rates.size(), 4u);
+      EXPECT_TRUE(same_bits(checked[l].evaluation_rates[static_cast<std::size_t>(j)], stopped[l].greedy_rate))
+          << "lane " << l << " at hit " << stop.max_hits << ": " << checked[l].evaluation_rates[j] << " vs "
           << stopped[l].greedy_rate;
     }
   }
 }
 
-// hits_to_target from the rule, recomputed here from the checkpoint rates and the final rate.
+// hits_to_target from the rule, recomputed here from the evaluation rates and the final rate.
 long expected_hits_to_target(const LaneResult& r, long every, double target) {
   if (!(r.greedy_rate >= target)) return -1;
   long since = r.learning_hits;
-  for (std::size_t j = r.checkpoint_rates.size(); j-- > 0;) {
-    if (!(r.checkpoint_rates[j] >= target)) break;
+  for (std::size_t j = r.evaluation_rates.size(); j-- > 0;) {
+    if (!(r.evaluation_rates[j] >= target)) break;
     since = every * static_cast<long>(j + 1);
   }
   return since;
 }
 
-TEST_P(Checkpoints, HitsToTargetIsTheStartOfTheRunThatHoldsToTheEnd) {
+TEST_P(Evaluations, HitsToTargetIsTheStartOfTheRunThatHoldsToTheEnd) {
   const Case c = GetParam();
   LearnerParams p = small(apply_mode({}, "value"), 1200);
-  p.checkpoint_hits = 50;
+  p.evaluate_every = 50;
   const auto first = run(c, 4, p);
-  // A target in the middle of the measured rates, so that some checkpoints miss it.
+  // A target in the middle of the measured rates, so that some evaluations miss it.
   std::vector<double> rates;
-  for (const auto& r : first) rates.insert(rates.end(), r.checkpoint_rates.begin(), r.checkpoint_rates.end());
+  for (const auto& r : first) rates.insert(rates.end(), r.evaluation_rates.begin(), r.evaluation_rates.end());
   ASSERT_FALSE(rates.empty());
   std::sort(rates.begin(), rates.end());
   p.target_rate = rates[rates.size() / 2];
@@ -151,14 +151,14 @@ TEST_P(Checkpoints, HitsToTargetIsTheStartOfTheRunThatHoldsToTheEnd) {
     EXPECT_EQ(r.hits_to_target, expected_hits_to_target(r, 50, p.target_rate));
     held += r.hits_to_target >= 0;
   }
-  // Without checkpoints there is nothing to report.
+  // Without evaluations there is nothing to report.
   LearnerParams off = p;
-  off.checkpoint_hits = 0;
+  off.evaluate_every = 0;
   for (const auto& r : run(c, 4, off)) EXPECT_EQ(r.hits_to_target, -1);
   RecordProperty("held", held);
 }
 
-INSTANTIATE_TEST_SUITE_P(Integrators, Checkpoints,
+INSTANTIATE_TEST_SUITE_P(Integrators, Evaluations,
                          ::testing::Values(Case::brockett_analytic, Case::brockett_dopri, Case::brockett_cvode,
                                            Case::serpent_dopri),
                          [](const auto& info) {
@@ -170,7 +170,7 @@ INSTANTIATE_TEST_SUITE_P(Integrators, Checkpoints,
                            }
                          });
 
-// The copy a checkpoint evaluates holds every buffer of the lane it was made from.
+// The copy an evaluation evaluates holds every buffer of the lane it was made from.
 TEST(CloneLanes, CopiesEveryBufferOfTheListedLanes) {
   LearnerBatch b = testing::brockett_batch(10, 4, 32, apply_mode({}, "adaptive"));
   int salt = 0;
