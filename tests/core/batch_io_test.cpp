@@ -326,5 +326,25 @@ TEST(BatchIo, ResultRecordKeepsItsHistoricLayout) {
   EXPECT_EQ(bytes.substr(bytes.size() - want.size()), want);
 }
 
+// evaluation_due was checkpoint_due before "checkpoint" was split into evaluations and snapshots:
+// a file that names the section the old way loads the same bytes; any other name is refused.
+TEST(BatchIo, TheRenamedEvaluationSectionLoadsUnderItsHistoricName) {
+  LearnerBatch b = testing::brockett_batch(2, 4, 32, apply_mode({}, "value"));
+  b.evaluation_due[1] = 1;
+  std::stringstream file;
+  save_batch_state(b, file);
+  std::string bytes = file.str();
+  const auto at = bytes.find("evaluation_due");
+  ASSERT_NE(at, std::string::npos);
+  std::string old = bytes, bad = bytes;
+  old.replace(at, 14, "checkpoint_due");  // the same length: only the name differs
+  bad.replace(at, 14, "evaluation_duf");
+  LearnerBatch loaded = testing::brockett_batch(2, 4, 32, apply_mode({}, "value"));
+  std::stringstream old_file(old), bad_file(bad);
+  load_batch_state(loaded, old_file, "state");
+  EXPECT_EQ(loaded.evaluation_due[1], 1);
+  EXPECT_THROW(load_batch_state(loaded, bad_file, "state"), ValidationError);
+}
+
 }  // namespace
 }  // namespace hybridlearn
