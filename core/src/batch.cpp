@@ -178,14 +178,10 @@ void LearnerBatch::find_axis_aligned_faces(const std::vector<LearningProblem>& p
   std::vector<int> idx(static_cast<std::size_t>(shape_.eta), -1);
   std::vector<double> sgn(static_cast<std::size_t>(shape_.eta), 0.0);
   for (int i = 0; i < shape_.eta && axis; ++i) {
-    int nz = 0;
-    for (int j = 0; j < shape_.n_internal; ++j)
-      if (N0(i, j) != 0.0) {
-        ++nz;
-        idx[static_cast<std::size_t>(i)] = j;
-        sgn[static_cast<std::size_t>(i)] = N0(i, j);
-      }
-    axis = nz == 1 && std::abs(sgn[static_cast<std::size_t>(i)]) == 1.0;
+    const AxisFace face = axis_face(N0, i);
+    idx[static_cast<std::size_t>(i)] = face.axis;
+    sgn[static_cast<std::size_t>(i)] = face.sign;
+    axis = face.axis >= 0;
   }
   if (axis) {
     axis_index_ = std::move(idx);

@@ -43,6 +43,17 @@ BoundarySet BoundarySet::regular_polygon(int eta, const Eigen::Vector2d& centre,
   return b;
 }
 
+AxisFace axis_face(const Eigen::MatrixXd& normals, int i) {
+  int nz = 0, j0 = -1;
+  for (int j = 0; j < normals.cols(); ++j)
+    if (normals(i, j) != 0.0) {
+      ++nz;
+      j0 = j;
+    }
+  if (nz != 1 || std::abs(normals(i, j0)) != 1.0) return {};
+  return {j0, normals(i, j0)};
+}
+
 BoundarySet BoundarySet::axis_aligned(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, double min_fraction) {
   const int n = static_cast<int>(lower.size());
   BoundarySet b;
@@ -103,16 +114,12 @@ void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, con
                     lo_max = hi_min;
     bool axis = true;
     for (int i = 0; i < eta && axis; ++i) {
-      int nz = 0, j0 = -1;
-      for (int j = 0; j < n; ++j)
-        if (b.normals(i, j) != 0.0) {
-          ++nz;
-          j0 = j;
-        }
-      axis = nz == 1 && std::abs(b.normals(i, j0)) == 1.0;
+      const AxisFace face = axis_face(b.normals, i);
+      axis = face.axis >= 0;
       if (!axis) break;
-      auto& mn = b.normals(i, j0) > 0 ? hi_min : lo_min;
-      auto& mx = b.normals(i, j0) > 0 ? hi_max : lo_max;
+      const int j0 = face.axis;
+      auto& mn = face.sign > 0 ? hi_min : lo_min;
+      auto& mx = face.sign > 0 ? hi_max : lo_max;
       mn[j0] = std::min(mn[j0], b.offset_min[i]);
       mx[j0] = std::min(mx[j0], b.offset_max[i]);
     }
@@ -137,27 +144,19 @@ void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, con
   }
   // D-bar = {x : A x < b} grows with every offset, so emptiness is checked at the smallest
   // offsets and containment in the box at the largest: then every offset in range is fine.
-  const ChebyshevResult inner = chebyshev_centre(b.normals, rhs(b, b.offset_min), width);
-  if (inner.status != LpStatus::optimal || !(inner.radius > 1e-12 * width))
+  if (!holds_ball(b.normals, rhs(b, b.offset_min), width, 1e-12 * width))
     throw ValidationError("boundary set", "D-bar is empty at the smallest offsets: no point lies strictly inside "
                                           "every boundary");
-  const Eigen::VectorXd bmax = rhs(b, b.offset_max);
-  for (int j = 0; j < n; ++j) {
-    for (int sgn : {+1, -1}) {
-      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-      c[j] = sgn;
-      const LpResult r = maximize_linear(c, b.normals, bmax);
-      const std::string axis = std::string(sgn > 0 ? "+" : "-") + "x_I[" + std::to_string(j + 1) + "]";
-      if (r.status == LpStatus::unbounded)
-        throw ValidationError("boundary set", "D-bar is unbounded along " + axis +
-                                                  " (not a closed convex polytope: is a normal pointing into D-bar?)");
-      if (r.status != LpStatus::optimal) throw ValidationError("boundary set", "D-bar is empty at the largest offsets");
-      const double limit = sgn > 0 ? upper[j] : -lower[j];
-      if (r.value > limit + 1e-9 * width)
-        throw ValidationError("boundary set", "at the largest offsets D-bar reaches " + axis + " = " +
-                                                  num(sgn * r.value) + ", outside the bounds [" + num(lower[j]) +
-                                                  ", " + num(upper[j]) + "]");
-    }
+  const BoxExit exit = first_box_exit(b.normals, rhs(b, b.offset_max), lower, upper, 1e-9 * width);
+  if (exit.axis >= 0) {
+    const int j = exit.axis;
+    const std::string axis = std::string(exit.sign > 0 ? "+" : "-") + "x_I[" + std::to_string(j + 1) + "]";
+    if (exit.status == LpStatus::unbounded)
+      throw ValidationError("boundary set", "D-bar is unbounded along " + axis +
+                                                " (not a closed convex polytope: is a normal pointing into D-bar?)");
+    if (exit.status != LpStatus::optimal) throw ValidationError("boundary set", "D-bar is empty at the largest offsets");
+    throw ValidationError("boundary set", "at the largest offsets D-bar reaches " + axis + " = " + num(exit.reach) +
+                                              ", outside the bounds [" + num(lower[j]) + ", " + num(upper[j]) + "]");
   }
   // A boundary cut off by the others (redundant) is allowed: with random initial offsets that is
   // common (eta = 8), and it becomes a face again as the others move out.

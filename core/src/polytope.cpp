@@ -299,4 +299,24 @@ ChebyshevResult chebyshev_centre(const Eigen::MatrixXd& A, const Eigen::VectorXd
   return {LpStatus::infeasible, -1.0, Eigen::VectorXd()};
 }
 
+bool holds_ball(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double r_cap, double min_radius) {
+  const ChebyshevResult inner = chebyshev_centre(A, b, r_cap);
+  return inner.status == LpStatus::optimal && inner.radius > min_radius;
+}
+
+BoxExit first_box_exit(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lower,
+                       const Eigen::VectorXd& upper, double tol) {
+  const int n = static_cast<int>(A.cols());
+  for (int j = 0; j < n; ++j) {
+    for (int sign : {+1, -1}) {
+      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
+      c[j] = sign;
+      const LpResult r = maximize_linear(c, A, b);
+      const double limit = sign > 0 ? upper[j] : -lower[j];
+      if (r.status != LpStatus::optimal || r.value > limit + tol) return {j, sign, r.status, sign * r.value};
+    }
+  }
+  return {};
+}
+
 }  // namespace hybridlearn

@@ -210,17 +210,7 @@ bool dbar_inside_box(const LearnerBatch& b, int lane) {
   const Eigen::VectorXd& lo = b.system().lower();
   const Eigen::VectorXd& hi = b.system().upper();
   const double width = (hi - lo).maxCoeff();
-  const ChebyshevResult inner = chebyshev_centre(A, rhs, width);
-  if (inner.status != LpStatus::optimal || !(inner.radius > 1e-9 * width)) return false;
-  for (int j = 0; j < n; ++j)
-    for (int sg : {1, -1}) {
-      Eigen::VectorXd c = Eigen::VectorXd::Zero(n);
-      c[j] = sg;
-      const LpResult r = maximize_linear(c, A, rhs);
-      if (r.status != LpStatus::optimal) return false;
-      if (r.value > (sg > 0 ? hi[j] : -lo[j]) + 1e-9 * width) return false;
-    }
-  return true;
+  return holds_ball(A, rhs, width, 1e-9 * width) && first_box_exit(A, rhs, lo, hi, 1e-9 * width).axis < 0;
 }
 
 void begin_tuning(LearnerBatch& b, int lane, int period) {

@@ -455,3 +455,25 @@ TEST(ChebyshevCentre, RadiusCap) {
 }
 
 }  // namespace
+
+// The shared D-bar checks (boundary_set.cpp at set-up, tuning.cpp during tuning), on closed forms:
+// the square |x_j| <= 1 holds a ball of radius 1 exactly, and leaves the box [-0.5, 2]^2 first
+// below x_1 = -0.5 (x_1 up reaches 1 < 2), at -1; a half-plane is unbounded on its open side.
+TEST(Polytope, BallAndBoxExitOfASquare) {
+  Eigen::MatrixXd A(4, 2);
+  A << 1, 0, -1, 0, 0, 1, 0, -1;
+  const Eigen::VectorXd b = Eigen::VectorXd::Ones(4);
+  EXPECT_TRUE(hybridlearn::holds_ball(A, b, 10.0, 0.999));
+  EXPECT_FALSE(hybridlearn::holds_ball(A, b, 10.0, 1.001));
+  const Eigen::VectorXd lower = Eigen::VectorXd::Constant(2, -0.5), upper = Eigen::VectorXd::Constant(2, 2.0);
+  const hybridlearn::BoxExit e = hybridlearn::first_box_exit(A, b, lower, upper, 1e-9);
+  EXPECT_EQ(e.axis, 0);
+  EXPECT_EQ(e.sign, -1);
+  EXPECT_EQ(e.status, hybridlearn::LpStatus::optimal);
+  EXPECT_NEAR(e.reach, -1.0, 1e-12);
+  EXPECT_EQ(hybridlearn::first_box_exit(A, b, -upper, upper, 1e-9).axis, -1);  // inside [-2, 2]^2
+  const hybridlearn::BoxExit open = hybridlearn::first_box_exit(A.topRows(1), b.head(1), -upper, upper, 1e-9);
+  EXPECT_EQ(open.axis, 0);
+  EXPECT_EQ(open.sign, -1);
+  EXPECT_EQ(open.status, hybridlearn::LpStatus::unbounded);
+}

@@ -27,6 +27,14 @@ struct BoundarySet {
   static BoundarySet axis_aligned(const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, double min_fraction);
 };
 
+// Row i of `normals` as an axis-aligned face +-e_j: j and the sign, or axis -1 when it is not one
+// (the closed-form box checks here, the O(eta) guards of LearnerBatch).
+struct AxisFace {
+  int axis = -1;
+  double sign = 0.0;
+};
+AxisFace axis_face(const Eigen::MatrixXd& normals, int i);
+
 // Throws ValidationError naming the boundary and the reason when: dimensions disagree with n_I,
 // a number is not finite, eta < n_I + 1, a normal is not of unit length, offsets fall outside
 // their range, D-bar is empty at offset_min, not bounded / not inside [lower, upper] at

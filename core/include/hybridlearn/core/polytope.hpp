@@ -38,4 +38,19 @@ struct ChebyshevResult {
 };
 ChebyshevResult chebyshev_centre(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double r_cap);
 
+// The D-bar checks, written once for set-up validation (boundary_set.cpp) and tuning (tuning.cpp).
+// True when {x : A x <= b} holds a ball of radius > min_radius (its Chebyshev centre, capped at r_cap).
+bool holds_ball(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, double r_cap, double min_radius);
+// The first axis direction (x_1 up, x_1 down, x_2 up, ...) along which {x : A x <= b} reaches
+// past [lower, upper] by more than tol, 2 n LPs at most: axis -1 when there is none. status is
+// that LP's (unbounded, or infeasible: the set is empty), reach the coordinate reached (optimal).
+struct BoxExit {
+  int axis = -1;
+  int sign = 0;  // +1: above upper, -1: below lower
+  LpStatus status = LpStatus::optimal;
+  double reach = 0.0;
+};
+BoxExit first_box_exit(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lower,
+                       const Eigen::VectorXd& upper, double tol);
+
 }  // namespace hybridlearn
