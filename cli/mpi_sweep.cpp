@@ -164,7 +164,7 @@ int run_sweep_mpi(const SweepConfig& config, SweepOptions o, ShardSpec shard) {
   std::fprintf(stdout,
                "hybridlearn sweep: %s: %zu learners (%d resumed, %d run on %d worker ranks), %d converged, %d failed; "
                "%ld updates in %.1f s; results in %s/results.csv\n",
-               config.name.c_str(), mine.size(), w.resumed(), ran, size - 1, w.converged(), w.failed(), w.updates,
+               config.name.c_str(), mine.size(), w.resumed(), ran, size - 1, w.periodic(), w.failed(), w.updates,
                wall, dir.c_str());
   return cancelled ? 130 : 0;
 #endif

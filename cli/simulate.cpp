@@ -27,7 +27,9 @@ void add_simulate_options(CLI::App& sub, SimulateOptions& o) {
       if (o.given.count(key)) continue;
       const KeySpec* spec = find_key(d.keys, key);
       const std::string def = spec && spec->default_value ? " (default " + display_text(*spec->default_value) + ")" : "";
-      o.given[key] = sub.add_option("--" + key, o.key_text[key], d.name + ": " + (spec ? spec->doc : key) + def);
+      static const char* const type_names[] = {"INT", "FLOAT", "BOOL", "TEXT"};  // KeyType's order
+      o.given[key] = sub.add_option("--" + key, o.key_text[key], d.name + ": " + (spec ? spec->doc : key) + def)
+                         ->type_name(spec ? type_names[static_cast<int>(spec->type)] : "TEXT");
     }
     for (const auto& [list, doc] : d.replay.lists) {
       if (o.given.count(list)) continue;

@@ -146,7 +146,7 @@ int run_sweep_command(const SweepCliOptions& o) {
   std::fprintf(stdout,
                "hybridlearn sweep: %s: %d learners (%d resumed, %d run), %d converged, %d failed; %ld updates in "
                "%.1f s; results in %s/results.csv\n",
-               config.name.empty() ? o.config.c_str() : config.name.c_str(), s.total, s.resumed, s.ran, s.converged,
+               config.name.empty() ? o.config.c_str() : config.name.c_str(), s.total, s.resumed, s.ran, s.periodic,
                s.failed, s.updates, s.wall_s, s.dir.c_str());
   if (s.snapshots > 0)
     std::fprintf(stdout, "hybridlearn sweep: %ld in-flight snapshots written (the last %zu bytes)\n", s.snapshots,

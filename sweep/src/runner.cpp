@@ -228,7 +228,7 @@ SweepWriter::SweepWriter(const SweepConfig& c, const SweepOptions& o, const std:
         throw ValidationError(res, "learner " + std::to_string(i) + " has seed " + std::to_string(r.seed) + ", expected " +
                                        std::to_string(c.seed_of(i)) + " (rows of another configuration?)");
       if (r.failed()) ++failed_;
-      if (r.periodic) ++converged_;
+      if (r.periodic) ++periodic_;
     }
     rows_ = std::move(t.rows);
     resumed_ = static_cast<int>(rows_.size());
@@ -240,7 +240,7 @@ SweepWriter::SweepWriter(const SweepConfig& c, const SweepOptions& o, const std:
 void SweepWriter::add(int learner, const std::string& row, const LaneResult& r) {
   rows_[learner] = row;
   if (r.failed()) ++failed_;
-  if (r.periodic) ++converged_;
+  if (r.periodic) ++periodic_;
   updates += r.learning_hits;
 }
 
@@ -283,7 +283,7 @@ void SweepWriter::flush(const char* status) {
   m["updated"] = utc_now();
   if (std::string(status) != "running") m["finished"] = m["updated"];
   m["status"] = status;
-  m["totals"] = {{"done", rows_.size()}, {"resumed", resumed_}, {"failed", failed_}, {"converged", converged_},
+  m["totals"] = {{"done", rows_.size()}, {"resumed", resumed_}, {"failed", failed_}, {"periodic", periodic_},
                  {"updates_this_run", updates}};
   // The manifest first: a results.csv never exists without the manifest that says whose it is.
   write_file_atomic(dir_ + "/manifest.json", m.dump(2) + "\n");
@@ -339,7 +339,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   s.snapshots = snapshots.saves();
   s.snapshot_bytes = snapshots.bytes_last();
   s.failed = w.failed();
-  s.converged = w.converged();
+  s.periodic = w.periodic();
   s.updates = w.updates;
   s.wall_s = now_s() - t0;
   return s;

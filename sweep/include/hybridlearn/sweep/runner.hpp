@@ -62,7 +62,7 @@ struct SweepSummary {
   int total = 0;       // learners in this shard
   int resumed = 0;     // rows read back with --resume
   int ran = 0;         // learners run by this call
-  int failed = 0, converged = 0;  // over every row in the file
+  int failed = 0, periodic = 0;  // over every row in the file
   long updates = 0;    // learning updates run by this call (a resumed batch: those after its snapshot)
   long snapshots = 0;  // in-flight snapshots written by this call
   std::size_t snapshot_bytes = 0;  // size of the last one
@@ -116,14 +116,14 @@ class SweepWriter {
   void flush(const char* status);  // "running", "complete" or "interrupted"
   std::string results_path() const { return dir_ + "/results.csv"; }
   int failed() const { return failed_; }
-  int converged() const { return converged_; }
+  int periodic() const { return periodic_; }  // rows whose learner found its limit cycle (the periodic column)
   long updates = 0;
 
  private:
   const SweepConfig& config_;
   const SweepOptions& options_;
   std::string dir_, header_, started_;
-  int total_, resumed_ = 0, failed_ = 0, converged_ = 0;
+  int total_, resumed_ = 0, failed_ = 0, periodic_ = 0;
   std::map<int, std::string> rows_;
   double last_flush_ = 0;
 };
