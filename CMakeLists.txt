@@ -189,6 +189,8 @@ add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/
                               cli/sweep.cpp cli/train.cpp cli/search.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn_sweep hybridlearn_robot CLI11::CLI11 hybridlearn_warnings)
+# CLI11 is header-only and heavy: parsed once for the eight cli/*.cpp, not in each.
+target_precompile_headers(hybridlearn_cli PRIVATE <CLI/CLI.hpp>)
 # mpirun -np R hybridlearn sweep ...: on when Open MPI is found (it comes with SUNDIALS).
 set(MPI_CXX_SKIP_MPICXX ON)  # the C API only, not the deprecated C++ bindings
 find_package(MPI COMPONENTS CXX QUIET)

@@ -35,6 +35,8 @@ add_executable(hybridlearn_tests ${system_tests}
   robot/robot_plant_test.cpp
 )
 target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Parsed once, not in each of the ~40 test files (CI time: docs/performance.md, "CI time").
+target_precompile_headers(hybridlearn_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string>)
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
                       SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
 gtest_discover_tests(hybridlearn_tests DISCOVERY_TIMEOUT 60)
@@ -102,15 +104,36 @@ add_test(NAME sweep.determinism COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/d
          ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_determinism)
 add_test(NAME sweep.determinism_serpent COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.sh ${HL}
          ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism_serpent.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_determinism_serpent)
+# The process-level sweep tests (kill, snapshots, refusals, storage faults) run whole sweeps several
+# times. Under a sanitizer the serpent's vector kernels run ~14x slower (perf: link_step,
+# sincos_lane and dopri_combine are 75 % of the time; docs/reliability.md), so there they run a
+# fifth of the work, derived here from the same files: the same kill, snapshot and refusal logic,
+# with batches still far longer than the 0.1 s snapshot interval and the kill delays.
+function(sweep_test_config var file from to)
+  if(CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+    file(READ ${CMAKE_CURRENT_SOURCE_DIR}/sweep/${file} text)
+    string(FIND "${text}" "${from}" at)
+    if(at LESS 0)
+      message(FATAL_ERROR "tests/sweep/${file} no longer has '${from}' (tests/CMakeLists.txt shrinks it under sanitizers)")
+    endif()
+    string(REPLACE "${from}" "${to}" text "${text}")
+    file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/sanitized/${file} CONTENT "${text}")
+    set(${var} ${CMAKE_CURRENT_BINARY_DIR}/sanitized/${file} PARENT_SCOPE)
+  else()
+    set(${var} ${CMAKE_CURRENT_SOURCE_DIR}/sweep/${file} PARENT_SCOPE)
+  endif()
+endfunction()
+sweep_test_config(kill_cfg kill.toml "trials = 100" "trials = 20")
+sweep_test_config(snapshot_cfg snapshot.toml "max_hits = 20000" "max_hits = 4000")
 add_test(NAME sweep.kill_resume COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill_resume.sh ${HL}
-         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/kill.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_kill)
+         ${kill_cfg} ${CMAKE_CURRENT_BINARY_DIR}/sweep_kill)
 set_tests_properties(sweep.kill_resume PROPERTIES RUN_SERIAL TRUE TIMEOUT 300)
 add_test(NAME sweep.snapshot_kill COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot_kill.sh ${HL}
-         ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot.toml ${CMAKE_CURRENT_BINARY_DIR}/snapshot_kill)
+         ${snapshot_cfg} ${CMAKE_CURRENT_BINARY_DIR}/snapshot_kill)
 set_tests_properties(sweep.snapshot_kill PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
 foreach(t storage_faults snapshot_refusals snapshot_soak)
   add_test(NAME sweep.${t} COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/${t}.sh ${HL}
-           ${CMAKE_CURRENT_SOURCE_DIR}/sweep/snapshot.toml ${CMAKE_CURRENT_BINARY_DIR}/${t})
+           ${snapshot_cfg} ${CMAKE_CURRENT_BINARY_DIR}/${t})
   set_tests_properties(sweep.${t} PROPERTIES RUN_SERIAL TRUE TIMEOUT 600)
 endforeach()
 if(HYBRIDLEARN_MPI)

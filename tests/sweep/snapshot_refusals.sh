@@ -44,7 +44,8 @@ cp "$work/keep.snap" "$f" && finish "$d"
 
 # Another configuration: the same learners, another learning rate; its snapshot copied over.
 other=$work/other.toml
-sed 's/^max_hits = 20000/max_hits = 20000\nalpha = 0.5/' "$cfg" > "$other"
+sed 's/^\(max_hits = .*\)/\1\nalpha = 0.5/' "$cfg" > "$other"
+cmp -s "$cfg" "$other" && { echo "another config: sed found no max_hits line in $cfg"; exit 1; }
 d=$work/other-config && stopped "$d" "$cfg" && stopped "$work/other" "$other"
 f=$(ls "$d"/snapshots/*.snap | head -1) && cp "$f" "$work/keep.snap"
 cp "$work/other/snapshots/$(basename "$f")" "$f"
