@@ -61,7 +61,7 @@ function(hybridlearn_layer name dir)
   set_target_properties(hybridlearn_${name} PROPERTIES EXPORT_NAME ${name})
 endfunction()
 
-hybridlearn_layer(base base SOURCES base/src/simd_target.cpp)
+hybridlearn_layer(base base SOURCES base/src/error.cpp base/src/simd_target.cpp)
 hybridlearn_layer(core core PUBLIC hybridlearn_base Eigen3::Eigen SOURCES
   core/src/batch.cpp
   core/src/batch_io.cpp

@@ -11,7 +11,10 @@ namespace {
 
 std::string table_text(const PolicyCandidate& c) {
   std::string s;
-  for (std::size_t i = 0; i < c.table.size(); ++i) s += (i ? " " : "") + std::to_string(c.table[i] + 1);
+  for (std::size_t i = 0; i < c.table.size(); ++i) {
+    if (i) s += ' ';
+    s += std::to_string(c.table[i] + 1);
+  }
   return s;
 }
 

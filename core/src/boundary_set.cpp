@@ -11,13 +11,6 @@
 namespace hybridlearn {
 namespace {
 
-std::string num(double v) {
-  std::ostringstream s;
-  s.precision(6);
-  s << v;
-  return s.str();
-}
-
 std::string bname(int i) { return "boundary " + std::to_string(i + 1); }
 
 // Right-hand side of A x <= b for the polytope at offsets h: b_i = h_i + d_i.centre.
@@ -72,6 +65,47 @@ BoundarySet BoundarySet::axis_aligned(const Eigen::VectorXd& lower, const Eigen:
   return b;
 }
 
+namespace {
+// Axis-aligned sets (every normal +-e_j, every axis closed on both sides, as for the serpent):
+// D-bar is a box, so the checks are closed-form, O(eta), instead of 2 n_I + 1 LPs. Returns false
+// when the set is not one (the LPs then decide); throws as validate_boundaries does.
+bool box_checked(const BoundarySet& b, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, double width) {
+  const int n = static_cast<int>(lower.size()), eta = b.size();
+  Eigen::VectorXd hi_min = Eigen::VectorXd::Constant(n, INFINITY), lo_min = hi_min, hi_max = hi_min,
+                  lo_max = hi_min;
+  bool axis = true;
+  for (int i = 0; i < eta && axis; ++i) {
+    const AxisFace face = axis_face(b.normals, i);
+    axis = face.axis >= 0;
+    if (!axis) break;
+    const int j0 = face.axis;
+    auto& mn = face.sign > 0 ? hi_min : lo_min;
+    auto& mx = face.sign > 0 ? hi_max : lo_max;
+    mn[j0] = std::min(mn[j0], b.offset_min[i]);
+    mx[j0] = std::min(mx[j0], b.offset_max[i]);
+  }
+  for (int j = 0; j < n && axis; ++j) axis = std::isfinite(hi_min[j]) && std::isfinite(lo_min[j]);
+  if (axis) {
+    for (int j = 0; j < n; ++j) {
+      const std::string ax = "x_I[" + std::to_string(j + 1) + "]";
+      if (!(hi_min[j] + lo_min[j] > 1e-12 * width))
+        throw ValidationError("boundary set", "D-bar is empty at the smallest offsets: the boundaries on " + ax +
+                                                  " leave no room between them");
+      if (b.centre[j] + hi_max[j] > upper[j] + 1e-9 * width)
+        throw ValidationError("boundary set", "at the largest offsets D-bar reaches +" + ax + " = " +
+                                                  number_text(b.centre[j] + hi_max[j]) + ", outside the bounds [" +
+                                                  number_text(lower[j]) + ", " + number_text(upper[j]) + "]");
+      if (b.centre[j] - lo_max[j] < lower[j] - 1e-9 * width)
+        throw ValidationError("boundary set", "at the largest offsets D-bar reaches -" + ax + " = " +
+                                                  number_text(b.centre[j] - lo_max[j]) + ", outside the bounds [" +
+                                                  number_text(lower[j]) + ", " + number_text(upper[j]) + "]");
+    }
+    return true;
+  }
+  return false;
+}
+}  // namespace
+
 void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, const Eigen::VectorXd& upper) {
   const int n = static_cast<int>(lower.size());
   const int eta = b.size();
@@ -97,51 +131,17 @@ void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, con
       throw ValidationError(bname(i), "offset or its range is not finite");
     const double len = b.normals.row(i).norm();
     if (std::abs(len - 1.0) > 1e-9)
-      throw ValidationError(bname(i), "normal has length " + num(len) + ", expected a unit normal");
+      throw ValidationError(bname(i), "normal has length " + number_text(len) + ", expected a unit normal");
     if (b.offset_min[i] > b.offset_max[i])
-      throw ValidationError(bname(i), "offset range [" + num(b.offset_min[i]) + ", " + num(b.offset_max[i]) +
+      throw ValidationError(bname(i), "offset range [" + number_text(b.offset_min[i]) + ", " + number_text(b.offset_max[i]) +
                                           "] is empty");
     if (b.offsets[i] < b.offset_min[i] || b.offsets[i] > b.offset_max[i])
-      throw ValidationError(bname(i), "offset " + num(b.offsets[i]) + " lies outside its range [" +
-                                          num(b.offset_min[i]) + ", " + num(b.offset_max[i]) + "]");
+      throw ValidationError(bname(i), "offset " + number_text(b.offsets[i]) + " lies outside its range [" +
+                                          number_text(b.offset_min[i]) + ", " + number_text(b.offset_max[i]) + "]");
   }
 
   const double width = (upper - lower).maxCoeff();
-  // Axis-aligned sets (every normal +-e_j, every axis closed on both sides, as for the serpent):
-  // D-bar is a box, so the checks are closed-form, O(eta), instead of 2 n_I + 1 LPs.
-  {
-    Eigen::VectorXd hi_min = Eigen::VectorXd::Constant(n, INFINITY), lo_min = hi_min, hi_max = hi_min,
-                    lo_max = hi_min;
-    bool axis = true;
-    for (int i = 0; i < eta && axis; ++i) {
-      const AxisFace face = axis_face(b.normals, i);
-      axis = face.axis >= 0;
-      if (!axis) break;
-      const int j0 = face.axis;
-      auto& mn = face.sign > 0 ? hi_min : lo_min;
-      auto& mx = face.sign > 0 ? hi_max : lo_max;
-      mn[j0] = std::min(mn[j0], b.offset_min[i]);
-      mx[j0] = std::min(mx[j0], b.offset_max[i]);
-    }
-    for (int j = 0; j < n && axis; ++j) axis = std::isfinite(hi_min[j]) && std::isfinite(lo_min[j]);
-    if (axis) {
-      for (int j = 0; j < n; ++j) {
-        const std::string ax = "x_I[" + std::to_string(j + 1) + "]";
-        if (!(hi_min[j] + lo_min[j] > 1e-12 * width))
-          throw ValidationError("boundary set", "D-bar is empty at the smallest offsets: the boundaries on " + ax +
-                                                    " leave no room between them");
-        if (b.centre[j] + hi_max[j] > upper[j] + 1e-9 * width)
-          throw ValidationError("boundary set", "at the largest offsets D-bar reaches +" + ax + " = " +
-                                                    num(b.centre[j] + hi_max[j]) + ", outside the bounds [" +
-                                                    num(lower[j]) + ", " + num(upper[j]) + "]");
-        if (b.centre[j] - lo_max[j] < lower[j] - 1e-9 * width)
-          throw ValidationError("boundary set", "at the largest offsets D-bar reaches -" + ax + " = " +
-                                                    num(b.centre[j] - lo_max[j]) + ", outside the bounds [" +
-                                                    num(lower[j]) + ", " + num(upper[j]) + "]");
-      }
-      return;
-    }
-  }
+  if (box_checked(b, lower, upper, width)) return;
   // D-bar = {x : A x < b} grows with every offset, so emptiness is checked at the smallest
   // offsets and containment in the box at the largest: then every offset in range is fine.
   if (!holds_ball(b.normals, rhs(b, b.offset_min), width, 1e-12 * width))
@@ -155,8 +155,8 @@ void validate_boundaries(const BoundarySet& b, const Eigen::VectorXd& lower, con
       throw ValidationError("boundary set", "D-bar is unbounded along " + axis +
                                                 " (not a closed convex polytope: is a normal pointing into D-bar?)");
     if (exit.status != LpStatus::optimal) throw ValidationError("boundary set", "D-bar is empty at the largest offsets");
-    throw ValidationError("boundary set", "at the largest offsets D-bar reaches " + axis + " = " + num(exit.reach) +
-                                              ", outside the bounds [" + num(lower[j]) + ", " + num(upper[j]) + "]");
+    throw ValidationError("boundary set", "at the largest offsets D-bar reaches " + axis + " = " + number_text(exit.reach) +
+                                              ", outside the bounds [" + number_text(lower[j]) + ", " + number_text(upper[j]) + "]");
   }
   // A boundary cut off by the others (redundant) is allowed: with random initial offsets that is
   // common (eta = 8), and it becomes a face again as the others move out.

@@ -3,23 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <sstream>
 #include <string>
 
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/core/tuning.hpp"
 
 namespace hybridlearn {
-
-namespace {
-
-std::string fmt(double v) {
-  std::ostringstream o;
-  o.precision(17);
-  o << v;
-  return o.str();
-}
-
-}  // namespace
 
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
   const LearnerParams& P = b.params(lane);
@@ -158,16 +147,16 @@ bool Learner::segment_ok(LearnerBatch& b, int lane) {
   const double t = b.t[L];
   for (int j = 0; j < b.shape().n_ode(); ++j)
     if (!std::isfinite(b.x[b.at(j, lane)])) {
-      b.fail_lane(lane, "non-finite state component " + std::to_string(j + 1) + " at t=" + fmt(t));
+      b.fail_lane(lane, "non-finite state component " + std::to_string(j + 1) + " at t=" + number_text(t, 17));
       return false;
     }
   const int i = b.hit[L];
   if (i < 0 || i >= b.shape().eta) {
-    b.fail_lane(lane, "integrator reported no boundary crossing at t=" + fmt(t));
+    b.fail_lane(lane, "integrator reported no boundary crossing at t=" + number_text(t, 17));
     return false;
   }
   if (!(t - b.seg_t0[L] > 0.0)) {
-    b.fail_lane(lane, "zero-duration segment ending at boundary " + std::to_string(i + 1) + " at t=" + fmt(t));
+    b.fail_lane(lane, "zero-duration segment ending at boundary " + std::to_string(i + 1) + " at t=" + number_text(t, 17));
     return false;
   }
   return true;

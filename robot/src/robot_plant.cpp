@@ -13,12 +13,6 @@
 namespace hybridlearn::robot {
 
 namespace {
-std::string fmt(double v, int prec = 6) {
-  std::ostringstream o;
-  o.precision(prec);
-  o << v;
-  return o.str();
-}
 std::int32_t to_milli(double v) {
   const double m = std::round(v * 1000.0);
   return static_cast<std::int32_t>(std::clamp(m, -2147483648.0, 2147483647.0));
@@ -59,16 +53,16 @@ bool RobotPlant::reading_ok(const StatusFrame& f, std::string& why) const {
   }
   const double d = f.dist / 1000.0;
   if (!(d >= o_.distance_min && d <= o_.distance_max)) {
-    why = "distance " + std::to_string(f.dist) + " mm outside [" + fmt(o_.distance_min * 1000) + ", " +
-          fmt(o_.distance_max * 1000) + "] mm";
+    why = "distance " + std::to_string(f.dist) + " mm outside [" + number_text(o_.distance_min * 1000) + ", " +
+          number_text(o_.distance_max * 1000) + "] mm";
     return false;
   }
   const double p[2] = {f.pos1 / 1000.0, f.pos2 / 1000.0};
   const double lo = std::min(lower_, -o_.servo_reach), hi = std::max(upper_, o_.servo_reach);
   for (int j = 0; j < 2; ++j)
     if (p[j] < lo - o_.servo_tolerance || p[j] > hi + o_.servo_tolerance) {
-      why = "servo " + std::to_string(j + 1) + " at " + fmt(p[j]) + " rad, outside its reach [" + fmt(lo) + ", " +
-            fmt(hi) + "] rad";
+      why = "servo " + std::to_string(j + 1) + " at " + number_text(p[j]) + " rad, outside its reach [" + number_text(lo) + ", " +
+            number_text(hi) + "] rad";
       return false;
     }
   return true;
@@ -156,7 +150,7 @@ const StatusFrame& RobotPlant::connect() {
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now()).count();
     if (left <= 0)
-      throw LinkError("robot: no status frame from " + link_.name() + " within " + fmt(o_.startup_timeout_ms / 1000.0) +
+      throw LinkError("robot: no status frame from " + link_.name() + " within " + number_text(o_.startup_timeout_ms / 1000.0) +
                       " s of connecting (wrong port or --baud, or the robot is off?)");
     const Got g = receive(static_cast<int>(std::min<long long>(left, o_.timeout_ms)));
     if (g == Got::frame) break;
@@ -227,9 +221,9 @@ void RobotPlant::run(LearnerBatch& b, HitHandler& handler) {
       ++stats_.timeouts;
       if (++timeouts_in_row > o_.retries)
         throw LinkError("robot: no status frame from " + link_.name() + " for " + std::to_string(timeouts_in_row) +
-                        " x " + fmt(o_.timeout_ms / 1000.0) + " s (robot silent; " + std::to_string(o_.retries) +
+                        " x " + number_text(o_.timeout_ms / 1000.0) + " s (robot silent; " + std::to_string(o_.retries) +
                         " retries)");
-      note(stats_.timeouts, "no status frame within " + fmt(o_.timeout_ms / 1000.0) + " s: command resent");
+      note(stats_.timeouts, "no status frame within " + number_text(o_.timeout_ms / 1000.0) + " s: command resent");
       continue;
     }
     timeouts_in_row = 0;

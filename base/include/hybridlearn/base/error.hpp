@@ -43,4 +43,8 @@ class LearnerError : public ValidationError {
   std::string key_;
 };
 
+// A number in a message, to `digits` significant digits (17: the double exactly, e.g. a time at
+// which a lane failed).
+std::string number_text(double v, int digits = 6);
+
 }  // namespace hybridlearn
