@@ -187,8 +187,7 @@ int run_train(const TrainOptions& o) {
   if (!o.evaluations.empty()) write_evaluations(o.evaluations, p, results);
 
   const std::string system = to_string(pt.settings.at("system.name").value);
-  const auto mode_it = pt.settings.find("learner.mode");
-  const std::string mode = mode_it == pt.settings.end() ? "value" : to_string(mode_it->second.value);
+  const std::string& mode = pt.mode;
   std::printf("hybridlearn train: system=%s %s mode=%s (exploration=%s, boundary-step=%s, reward=%s) "
               "integrator=%s seed=%llu trials=%d\n",
               system.c_str(), pt.summary.c_str(), mode.c_str(), std::string(to_string(p.exploration)).c_str(),

@@ -90,7 +90,7 @@ const char* dtype_of(const std::string& column) {
       case hl::ResultKind::hits:
       case hl::ResultKind::real:
       case hl::ResultKind::rate:
-      case hl::ResultKind::pct: return "f8";
+      case hl::ResultKind::maybe: return "f8";
       default: return "O";
     }
   }

@@ -19,6 +19,7 @@ add_executable(hybridlearn_tests ${system_tests}
   integrators/dopri_test.cpp
   integrators/simulator_test.cpp
   integrators/evaluation_test.cpp
+  integrators/best_window_test.cpp
   integrators/snapshot_test.cpp
   drivers/trainer_test.cpp
   core/tuning_test.cpp

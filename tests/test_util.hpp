@@ -8,6 +8,7 @@
 #include "hybridlearn/base/error.hpp"
 #include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/systems/brockett.hpp"
+#include "hybridlearn/systems/serpent.hpp"
 
 namespace hybridlearn::testing {
 
@@ -29,6 +30,29 @@ inline LearnerBatch brockett_batch(int lanes, int eta, int k, LearnerParams p = 
     params.push_back(p);
   }
   return LearnerBatch(probs, params, seeds);
+}
+
+// `lanes` 3-link serpents with 12 controllers, learner i from derive_seed(base_seed, i), every lane
+// with the parameters `p` as given.
+inline LearnerBatch serpent3_batch(int lanes, const LearnerParams& p, std::uint64_t base_seed) {
+  static const auto sys = std::make_shared<const SerpentSystem>(3);
+  SerpentSetup setup;
+  setup.links = 3;
+  setup.controllers = 12;
+  std::vector<LearningProblem> probs;
+  std::vector<std::uint64_t> seeds;
+  for (int i = 0; i < lanes; ++i) {
+    seeds.push_back(derive_seed(base_seed, static_cast<std::uint64_t>(i)));
+    probs.push_back(make_serpent_problem(setup, seeds.back(), sys));
+  }
+  return LearnerBatch(probs, std::vector<LearnerParams>(static_cast<std::size_t>(lanes), p), seeds);
+}
+
+// The serpent's own learner defaults (reward, corner rule) under the test's budget p.max_hits.
+inline LearnerParams serpent_params(const LearnerParams& p) {
+  LearnerParams q = serpent_learner_params(p);
+  q.max_hits = p.max_hits;
+  return q;
 }
 
 // The square [-1, 1]^2 with 4 axis-aligned boundaries at offset h and 4 controllers

@@ -49,6 +49,7 @@ BatchShape batch_shape(const HybridSystem& s, const LearningProblem& first, cons
   shape.eta = first.boundaries.size();
   shape.k = first.controllers.size();
   shape.window = params.front().sigma_n2;
+  for (const LearnerParams& p : params) shape.keeps_best = shape.keeps_best || p.keep_best;
   int period = 0;
   for (const auto& p : params) period = std::max(period, p.max_cycle_period ? p.max_cycle_period : 2 * shape.eta);
   shape.period = period;
@@ -241,6 +242,9 @@ void LearnerBatch::fill_result(int lane) {
   r.tune_start = tune.start[L];
   r.steady = steady_at[L] >= 0;
   r.steady_iterations = steady_at[L];
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r.best_window_rate = std::isfinite(best_window[L]) ? best_window[L] : nan;
+  r.low_window_after_steady = std::isfinite(low_after_steady[L]) ? low_after_steady[L] : nan;
 }
 
 void LearnerBatch::fail_lane(int lane, std::string reason) {

@@ -178,12 +178,6 @@ void read_header(Reader& r, const LearnerBatch& b, const std::string& who) {
   }
 }
 
-// A buffer's name in files written before it was renamed (one word, one meaning: "checkpoint"
-// became "evaluation"), so snapshots written by 0.1 still load.
-bool historic_name_of(const std::string& saved, const char* name) {
-  return saved == "checkpoint_due" && std::strcmp(name, "evaluation_due") == 0;
-}
-
 // Reads every section; a param buffer must equal this batch's (the same problem). Returns the
 // state and stat buffers' bytes, in section order, to be copied in once the whole file is good.
 std::vector<std::vector<unsigned char>> read_sections(Reader& r, const std::vector<Section>& secs, const std::string& who) {
@@ -192,7 +186,7 @@ std::vector<std::vector<unsigned char>> read_sections(Reader& r, const std::vect
   std::vector<std::vector<unsigned char>> bytes;
   for (const Section& s : secs) {
     const std::string name = r.str("a section name", 64);
-    if (name != s.name && !historic_name_of(name, s.name)) throw ValidationError(who, "is corrupt (section '" + name + "' where '" + s.name + "' belongs)");
+    if (name != s.name) throw ValidationError(who, "is corrupt (section '" + name + "' where '" + s.name + "' belongs)");
     const auto elem = r.pod<std::uint32_t>(s.name);
     const auto count = r.pod<std::uint64_t>(s.name);
     if (elem != s.elem || count != s.count) throw ValidationError(who, std::string("is corrupt (size of ") + s.name + ")");

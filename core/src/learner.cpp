@@ -256,6 +256,7 @@ void Learner::tuning_phase_hit(LearnerBatch& b, const Hit& h) {
   const LearnerParams& P = b.params(h.lane);
   const long n = ++b.hits[L];
   check_steady(b, h, n);
+  observe_rate_window(b, h, n);
   tuning_hit(b, h.lane);
   const bool budget_spent = n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits || n >= P.max_hits;
   const bool evaluate = budget_spent && tuning_finish(b, h.lane);
@@ -349,6 +350,41 @@ void Learner::check_steady(LearnerBatch& b, const Hit& h, long n) {
   b.steady_at[L] = w.steady_at;
 }
 
+// The windows of rate_window learning hits (aligned at its multiples) behind best_window_rate and
+// low_window_after_steady; a window counts for the latter when it starts once the lane is steady.
+void Learner::observe_rate_window(LearnerBatch& b, const Hit& h, long n) {
+  const auto L = static_cast<std::size_t>(h.lane);
+  const long w = b.params(h.lane).rate_window;
+  if (n % w != 0) return;
+  const double rate = h.t > b.rwin_t0[L] ? (h.r - b.rwin_r0[L]) / (h.t - b.rwin_t0[L]) : 0.0;
+  if (rate > b.best_window[L] && b.params(h.lane).keep_best) {
+    const int pairs = b.shape().pairs(), eta = b.shape().eta;
+    for (int r = 0; r < pairs; ++r) b.best_q[b.at(r, h.lane)] = b.q[b.at(r, h.lane)];
+    for (int i = 0; i < eta; ++i) b.best_offsets[b.at(i, h.lane)] = b.offsets[b.at(i, h.lane)];
+  }
+  b.best_window[L] = std::max(b.best_window[L], rate);
+  if (b.steady_at[L] >= 0 && n - w >= b.steady_at[L]) b.low_after_steady[L] = std::min(b.low_after_steady[L], rate);
+  b.rwin_t0[L] = h.t;
+  b.rwin_r0[L] = h.r;
+}
+
+// keep_best, at the end of learning: Q and the offsets of the best window come back. A boundary
+// never passes the state (as for a pending step): an offset that would lies at the state instead.
+void Learner::restore_best(LearnerBatch& b, int lane) {
+  if (!b.params(lane).keep_best || !std::isfinite(b.best_window[static_cast<std::size_t>(lane)])) return;
+  const BatchShape& sh = b.shape();
+  for (int s = 0; s < sh.states(); ++s)
+    for (int a = 0; a < sh.k; ++a)
+      if (b.is_valid(lane, s, a)) b.set_q(lane, s, a, b.best_q[b.at(s * sh.k + a, lane)]);
+  const int nI = sh.n_internal;
+  for (int i = 0; i < sh.eta; ++i) {
+    double pos = 0.0;  // d_i.(x - centre): where the state is along d_i
+    for (int j = 0; j < nI; ++j) pos += b.normals[b.at(i * nI + j, lane)] * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]);
+    b.offsets[b.at(i, lane)] = std::max(b.best_offsets[b.at(i, lane)], pos);
+    b.pending_step[b.at(i, lane)] = 0.0;
+  }
+}
+
 void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, std::size_t rs) {
   const auto L = static_cast<std::size_t>(h.lane);
   const LearnerParams& P = b.params(h.lane);
@@ -357,6 +393,7 @@ void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, st
   const long n = ++b.hits[L];
   if (b.explored[L]) ++b.explore_hits[L];
   check_steady(b, h, n);
+  observe_rate_window(b, h, n);
   Decision d = decide(b, h.lane, h.s_next, true);
   b.streak[L] = d.explore ? 0 : b.streak[L] + 1;
   b.cycle_ring[b.at(static_cast<int>(n % b.shape().cycle_window), h.lane)] = h.s_next * b.shape().k + d.xi;
@@ -369,6 +406,7 @@ void Learner::learning_hit(LearnerBatch& b, const Hit& h, const double* rate, st
       (b.converged_at[L] >= 0 && n - b.converged_at[L] >= P.converge_window + P.post_convergence_hits) ||
       n >= P.max_hits;
   if (done_learning) {
+    restore_best(b, h.lane);
     start_evaluation(b, h);
     d = decide(b, h.lane, h.s_next, false);
   }

@@ -55,6 +55,7 @@ const std::vector<Mode>& modes() {
          p.sigma_n2 = 2;
          p.sigma_th2 = 0.1 * 0.1;
          p.max_state_explorations = 300;
+         p.keep_best = true;
        }},
   };
   return list;
@@ -167,7 +168,7 @@ KeySpec flag(const char* name, const char* def, const char* doc) { return spec(n
 
 std::vector<LearnerKey> make_learner_keys() {
   using P = LearnerParams;
-  LearnerKey mode{choice("mode", learner_modes(), "value",
+  LearnerKey mode{choice("mode", learner_modes(), "value (serpent: steady)",
                          "bundle of readings: value, literal; beyond the paper oriented, adaptive, steady (docs/algorithm.md)"),
                   nullptr, nullptr};
   mode.spec.type = KeyType::choice;
@@ -184,6 +185,8 @@ std::vector<LearnerKey> make_learner_keys() {
                                      "pair visits tau: the n-th update uses alpha / (1 + n / tau); 0: constant alpha")),
       integer_key<&P::max_state_explorations>(spec("max_state_explorations", 0, kInf, false, false, "0",
                                                    "a boundary state that explored this often exploits from then on; 0: no limit")),
+      bool_key<&P::keep_best>(flag("keep_best", "false (steady: true)",
+                                   "the final evaluation flies the policy of the best rate window, not the last one")),
       real_key<&P::gamma>(spec("gamma", 0, 1, false, true, "0.25", "discount gamma of (10)")),
       real_key<&P::c>(spec("c", 0, kInf, false, false, "0.1 (scooter: 10)", "boundary step size c")),
       real_key<&P::delta_p>(spec("delta_p", 0, kInf, true, false, "0.02", "boundary probe size, the magnitude of dp")),
@@ -203,6 +206,8 @@ std::vector<LearnerKey> make_learner_keys() {
       integer_key<&P::eval_burn_in_hits>(spec("eval_burn_in_hits", 0, kInf, false, false, "200",
                                               "greedy evaluation: hits discarded first", {"burn-in"})),
       integer_key<&P::eval_hits>(spec("eval_hits", 1, kInf, false, false, "2000", "greedy evaluation: hits measured")),
+      integer_key<&P::rate_window>(spec("rate_window", 1, kInf, false, false, "2000",
+                                        "learning hits per window of best_window_rate and low_window_after_steady")),
       real_key<&P::corner_eps>(spec("corner_eps", 0, 0.5, false, true, "1e-4 (serpent: 0.1)",
                                     "corner rule distance, as a fraction of the box width")),
       real_key<&P::max_segment_time>(spec("max_segment_time", 0, kInf, true, false, "1e6",

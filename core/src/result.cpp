@@ -52,7 +52,7 @@ std::string cell_of(const T& v, ResultKind kind, bool failed) {
   else if constexpr (std::is_same_v<T, bool>) return v ? "1" : "0";
   else if constexpr (std::is_same_v<T, long>) return kind == ResultKind::hits && v < 0 ? "" : std::to_string(v);
   else if constexpr (std::is_same_v<T, double>) {
-    if ((kind == ResultKind::rate && failed) || (kind == ResultKind::pct && std::isnan(v))) return "";
+    if ((kind == ResultKind::rate && failed) || (kind == ResultKind::maybe && std::isnan(v))) return "";
     return real_text(v);
   } else if constexpr (std::is_same_v<T, std::string>) return v;
   else return "";  // rates: not a column
@@ -70,7 +70,7 @@ void value_of(T& v, ResultKind kind, const std::string& s) {
   } else if constexpr (std::is_same_v<T, long>) {
     v = kind == ResultKind::hits && s.empty() ? -1 : static_cast<long>(parse_count(s));
   } else if constexpr (std::is_same_v<T, double>) {
-    const bool may_be_empty = kind == ResultKind::rate || kind == ResultKind::pct;
+    const bool may_be_empty = kind == ResultKind::rate || kind == ResultKind::maybe;
     v = may_be_empty && s.empty() ? std::numeric_limits<double>::quiet_NaN() : parse_real(s);
   } else if constexpr (std::is_same_v<T, std::string>) v = s;
 }

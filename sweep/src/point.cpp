@@ -61,10 +61,9 @@ SystemBuild build_system(const SystemDescriptor& d, const Settings& s, SystemCac
   });
 }
 
-LearnerParams learner_params_of(const Settings& s, LearnerDefaults system_defaults) {
+LearnerParams learner_params_of(const Settings& s, LearnerDefaults system_defaults, std::string& mode) {
   return in_section("learner", learner_key_specs(), [&] {
     std::vector<std::pair<std::string, KeyValue>> keys;
-    std::string mode = "value";
     for (auto& [key, v] : section_values(s, "learner", false)) {
       if (key == "mode") {
         check_value(*find_key(learner_key_specs(), "mode"), v);
@@ -107,7 +106,8 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
       in_section("system", {}, [&]() -> const SystemDescriptor& { return find_system(to_string(name->value)); });
   SweepPoint pt;
   const SystemBuild b = build_system(d, s, systems, limits);
-  pt.params = learner_params_of(s, b.learner_defaults);
+  pt.mode = b.default_mode;
+  pt.params = learner_params_of(s, b.learner_defaults, pt.mode);
   pt.integrator = integrator_of(s, b);
   // Build the first trial's problem now: a bad set-up fails here, naming its key, not in a worker.
   const LearningProblem first = in_section("system", d.keys, [&] { return b.make_problem(probe_seed); });

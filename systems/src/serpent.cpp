@@ -137,6 +137,7 @@ SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
               " library=" + k.choice("library");
   b.learner_defaults = serpent_learner_params;
   b.default_integrator = "dopri";
+  b.default_mode = "steady";  // the best learner measured on it (docs/reproduction.md, "The serpent")
   return b;
 }
 }  // namespace

@@ -4,6 +4,7 @@
 
 #include <functional>
 
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -55,7 +56,7 @@ template <class T>
 void perturb(AlignedVector<T>& v) {
   for (T& e : v) {
     if constexpr (std::is_enum_v<T>) e = static_cast<T>((static_cast<int>(e) + 1) % 5);
-    else if constexpr (std::is_floating_point_v<T>) e = e + 0.375;
+    else if constexpr (std::is_floating_point_v<T>) e = std::isfinite(e) ? e + 0.375 : 0.375;  // -inf + x = -inf
     else e = static_cast<T>(e + 1);
   }
 }
@@ -247,7 +248,9 @@ TEST(BatchIo, OlderVersionIsRefusedNamingTheFileAndTheVersions) {
 // restored: each is changed, saved, and found changed in a fresh batch after the load. A changed
 // param buffer refuses the file by name.
 TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
-  LearnerBatch changed = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+  LearnerParams every = apply_mode({}, "adaptive");
+  every.keep_best = true;  // allocates best_q
+  LearnerBatch changed = testing::brockett_batch(3, 4, 32, every);
   const auto fresh = buffer_bytes(changed);
   int restored = 0;
   changed.for_each_buffer([&](const char*, auto& v, BufferRole role) {
@@ -259,7 +262,7 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
     EXPECT_NE(saved_fields(slot).at(name), bytes) << "result field " << name << " was not changed";
   std::stringstream file;
   save_batch_state(changed, file);
-  LearnerBatch loaded = testing::brockett_batch(3, 4, 32, apply_mode({}, "adaptive"));
+  LearnerBatch loaded = testing::brockett_batch(3, 4, 32, every);
   load_batch_state(loaded, file, "state");
   expect_same_results(changed.results[1], loaded.results[1], "result slot");
   EXPECT_EQ(loaded.results[0].seed, changed.results[0].seed);
@@ -303,8 +306,9 @@ TEST(BatchIo, EveryBufferOfTheTableRoundTrips) {
 namespace hybridlearn {
 namespace {
 
-// The result records close a save file in the layout earlier builds wrote (kBatchStateVersion 4):
-// written out here by hand, field by field, independently of the result list's save slots.
+// The result records close a save file in the layout earlier builds wrote (kBatchStateVersion 4,
+// then version 5's two rate-window fields appended): written out here by hand, field by field,
+// independently of the result list's save slots.
 TEST(BatchIo, ResultRecordKeepsItsHistoricLayout) {
   LearnerBatch b = testing::brockett_batch(2, 4, 32, {});
   for (LaneResult& r : b.results) perturb_result(r);
@@ -318,32 +322,13 @@ TEST(BatchIo, ResultRecordKeepsItsHistoricLayout) {
     put(std::uint8_t{r.steady}), put(std::int64_t{r.steady_iterations});
     put(std::uint64_t{r.evaluation_rates.size()}), put(r.evaluation_rates), put(std::int64_t{r.hits_to_target});
     put(std::uint8_t{r.failed()}), put(static_cast<std::uint32_t>(r.failure.size())), put(r.failure);
+    put(r.best_window_rate), put(r.low_window_after_steady);
   }
   std::stringstream file;
   save_batch_state(b, file);
   const std::string bytes = file.str();
   ASSERT_GE(bytes.size(), want.size());
   EXPECT_EQ(bytes.substr(bytes.size() - want.size()), want);
-}
-
-// evaluation_due was checkpoint_due before "checkpoint" was split into evaluations and snapshots:
-// a file that names the section the old way loads the same bytes; any other name is refused.
-TEST(BatchIo, TheRenamedEvaluationSectionLoadsUnderItsHistoricName) {
-  LearnerBatch b = testing::brockett_batch(2, 4, 32, apply_mode({}, "value"));
-  b.evaluation_due[1] = 1;
-  std::stringstream file;
-  save_batch_state(b, file);
-  std::string bytes = file.str();
-  const auto at = bytes.find("evaluation_due");
-  ASSERT_NE(at, std::string::npos);
-  std::string old = bytes, bad = bytes;
-  old.replace(at, 14, "checkpoint_due");  // the same length: only the name differs
-  bad.replace(at, 14, "evaluation_duf");
-  LearnerBatch loaded = testing::brockett_batch(2, 4, 32, apply_mode({}, "value"));
-  std::stringstream old_file(old), bad_file(bad);
-  load_batch_state(loaded, old_file, "state");
-  EXPECT_EQ(loaded.evaluation_due[1], 1);
-  EXPECT_THROW(load_batch_state(loaded, bad_file, "state"), ValidationError);
 }
 
 }  // namespace

@@ -24,19 +24,7 @@ namespace {
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
 LearnerBatch serpent_batch(int lanes, LearnerParams p) {
-  static const auto sys = std::make_shared<const SerpentSystem>(3);
-  SerpentSetup setup;
-  setup.links = 3;
-  setup.controllers = 12;
-  std::vector<LearningProblem> probs;
-  std::vector<std::uint64_t> seeds;
-  for (int i = 0; i < lanes; ++i) {
-    seeds.push_back(derive_seed(5, static_cast<std::uint64_t>(i)));
-    probs.push_back(make_serpent_problem(setup, seeds.back(), sys));
-  }
-  LearnerParams q = serpent_learner_params(p);  // its reward and corner rule, the test's budget
-  q.max_hits = p.max_hits;
-  return LearnerBatch(probs, std::vector<LearnerParams>(static_cast<std::size_t>(lanes), q), seeds);
+  return testing::serpent3_batch(lanes, testing::serpent_params(p), 5);  // its reward and corner rule, the test's budget
 }
 
 enum class Case { brockett_analytic, brockett_dopri, brockett_cvode, serpent_dopri };

@@ -37,19 +37,7 @@ LearnerBatch make_batch(const Case& c, int lanes) {
   p.eval_hits = 100;
   p.evaluate_every = 250;  // evaluations and snapshots together
   if (!c.serpent) return testing::brockett_batch(lanes, 4, 32, p);
-  static const auto sys = std::make_shared<const SerpentSystem>(3);
-  SerpentSetup setup;
-  setup.links = 3;
-  setup.controllers = 12;
-  LearnerParams q = serpent_learner_params(p);
-  q.max_hits = p.max_hits;
-  std::vector<LearningProblem> probs;
-  std::vector<std::uint64_t> seeds;
-  for (int i = 0; i < lanes; ++i) {
-    seeds.push_back(derive_seed(5, static_cast<std::uint64_t>(i)));
-    probs.push_back(make_serpent_problem(setup, seeds.back(), sys));
-  }
-  return LearnerBatch(probs, std::vector<LearnerParams>(static_cast<std::size_t>(lanes), q), seeds);
+  return testing::serpent3_batch(lanes, testing::serpent_params(p), 5);
 }
 
 void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>& b, const std::string& what) {

@@ -8,6 +8,7 @@
 // Data flows one way: LearningProblem (constant) -> load_lane() -> integrator (writes x, t, hit)
 // -> Learner::on_hits (writes Q through set_q / learn_q, boundaries, next controller) -> results.
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -34,6 +35,7 @@ struct BatchShape {
   int window = 3;   // sigma_n^2
   int period = 8;   // longest limit-cycle period looked for
   int cycle_window = 200;  // (beta, xi) codes remembered for the limit-cycle check
+  bool keeps_best = false;  // a lane keeps its best policy (LearnerParams::keep_best): best_q is allocated
   int n_ode() const { return n_internal + n_external + 1; }
   int words() const { return (k + 63) / 64; }  // 64-bit words of one controller bitset
   int states() const { return eta + 1; }       // boundary states beta = 0..eta
@@ -106,6 +108,10 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(win_explore0, std::int64_t, 1, 0, state, "(1) steady check: explore_hits there")                         \
   X(win_prev_rate, double, 1, 0.0, state, "(1) steady check: the last window's reward rate (0: none, or it explored)") \
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
+  X(rwin_t0, double, 1, 0.0, state, "(1) rate windows (rate_window): time at the current window's start")     \
+  X(rwin_r0, double, 1, 0.0, state, "(1) rate windows: reward accumulator there")                             \
+  X(best_q, double, s.keeps_best ? s.pairs() : 0, 0.0, state, "((eta+1)*k, or 0) Q at the end of the best rate window (keep_best)") \
+  X(best_offsets, double, s.eta, 0.0, state, "(eta) the offsets there")                                      \
   X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a paused lane returns to")            \
   X(evaluation_due, std::uint8_t, 1, 0, state, "(1) the lane paused for an evaluation not yet run") \
   /* ---- statistics / convergence ---- */                                                                   \
@@ -114,6 +120,8 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(streak, std::int64_t, 1, 0, stat, "(1) consecutive exploiting decisions")                                \
   X(converged_at, std::int64_t, 1, -1, stat, "(1) hits before the converged streak, -1 until converged")     \
   X(steady_at, std::int64_t, 1, -1, stat, "(1) first hit of the first of two steady windows, -1 until steady") \
+  X(best_window, double, 1, -HUGE_VAL, stat, "(1) the highest rate-window rate so far (-inf: none)")          \
+  X(low_after_steady, double, 1, HUGE_VAL, stat, "(1) the lowest rate-window rate once steady (+inf: none)")  \
   X(eval_hits, std::int64_t, 1, 0, stat, "(1) evaluation hits so far")                                       \
   X(steps, std::int64_t, 1, 0, stat, "(1) integrator steps")                                                 \
   X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \

@@ -94,6 +94,8 @@ class Learner final : public HitHandler {
   static void apply_pending_steps(LearnerBatch& b, int lane, int hit_face);
   static bool start_tuning_if_due(LearnerBatch& b, const Hit& h, long n);
   static void check_steady(LearnerBatch& b, const Hit& h, long n);
+  static void observe_rate_window(LearnerBatch& b, const Hit& h, long n);
+  static void restore_best(LearnerBatch& b, int lane);
   static void start_evaluation(LearnerBatch& b, const Hit& h);
   void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);

@@ -48,6 +48,12 @@ struct LearnerParams {
   // (0: no limit). With hundreds of controllers, a state the gait visits rarely keeps untried
   // pairs (sigma_inf^2) for a long time and explores at every visit; the limit ends that.
   long max_state_explorations = 0;
+  // Beyond the paper: the lane keeps the policy (Q and the offsets) it had at the end of its best
+  // rate window, and the final greedy evaluation flies that policy instead of the last one, so a
+  // gait found and then lost is not lost (docs/algorithm.md, "Keep the best").
+  bool keep_best = false;
+  // Learning hits per window of the results best_window_rate and low_window_after_steady.
+  long rate_window = 2000;
   double gamma = 0.25;            // discount of (10)
   double c = 0.1;                 // boundary step size
   double delta_p = 0.02;          // boundary probe size |dp| (the paper leaves it open)

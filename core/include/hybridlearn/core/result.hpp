@@ -23,10 +23,10 @@ enum class LearnerStatus : std::uint8_t { ok, failed };
 //   hits    long (-1: none)       integer >= 0, or empty        numpy f8 NaN / pandas Int64 <NA>
 //   real    double                %.17g                         numpy f8
 //   rate    double                %.17g; empty when failed      numpy f8 NaN
-//   pct     double (NaN: none)    %.17g, or empty               numpy f8 NaN
+//   maybe   double (NaN: none)    %.17g, or empty               numpy f8 NaN
 //   text    std::string           CSV-quoted                    numpy object (str)
 //   rates   std::vector<double>   not a column                  -
-enum class ResultKind : std::uint8_t { seed, status, flag, count, hits, real, rate, pct, text, rates };
+enum class ResultKind : std::uint8_t { seed, status, flag, count, hits, real, rate, maybe, text, rates };
 
 // Where a field appears: always a results.csv column; a column only with [output] wall_time; never
 // one (kept in memory and, with a save slot, in save files).
@@ -47,9 +47,9 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
   X(periodic_iterations, long, hits, always, 2, "the learning hits before that streak; empty when not periodic")   \
   X(greedy_rate, double, rate, always, 5,                                                                        \
     "long-run reward rate of the final greedy policy (boundaries frozen, no exploration)")     \
-  X(pct_reference, double, pct, always, -1,                                                                       \
+  X(pct_reference, double, maybe, always, -1,                                                                       \
     "100 greedy_rate / the system's first reference rate (Brockett: the sinusoid (12), rate 1); empty when it has none") \
-  X(pct_bound, double, pct, always, -1,                                                                           \
+  X(pct_bound, double, maybe, always, -1,                                                                           \
     "100 greedy_rate / the system's second reference rate (Brockett: the 1.0603 unit-speed bound); empty when it has none") \
   X(learning_hits, long, count, always, 3, "hits spent learning (post-convergence learning and tuning included)")  \
   X(explore_hits, long, count, always, 4, "of them, hits after an exploration")                                  \
@@ -60,6 +60,12 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
   X(steady, bool, flag, always, 14,                                                                              \
     "1 when two consecutive quiet windows gained reward at agreeing rates (docs/algorithm.md, \"Steady\")")        \
   X(steady_iterations, long, hits, always, 15, "the first hit of the first of those windows; empty when not steady") \
+  X(best_window_rate, double, maybe, always, 20,                                                                 \
+    "the highest reward rate over a learning window of `learner.rate_window` hits (windows aligned at its "       \
+    "multiples); empty before the first window ends")                                                            \
+  X(low_window_after_steady, double, maybe, always, 21,                                                          \
+    "the lowest such window rate among the windows that start once the learner is steady: how well it holds its " \
+    "gait; empty when not steady, or before such a window ends")                                                 \
   X(hits_to_target, long, hits, always, 17,                                                                      \
     "with `learner.evaluate_every` > 0: the first evaluation (in learning hits) from which every later one and "  \
     "greedy_rate reach `learner.target_rate`; empty when that never holds to the end, or without evaluations")     \
@@ -77,7 +83,7 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
 template <class T, ResultKind K>
 T result_initial() {
   if constexpr (K == ResultKind::hits) return -1;
-  else if constexpr (K == ResultKind::pct) return std::numeric_limits<T>::quiet_NaN();
+  else if constexpr (K == ResultKind::maybe) return std::numeric_limits<T>::quiet_NaN();
   else return T{};
 }
 

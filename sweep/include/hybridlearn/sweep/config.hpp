@@ -56,6 +56,7 @@ struct SweepPoint {
   std::shared_ptr<const HybridSystem> system;
   std::function<LearningProblem(std::uint64_t seed)> make_problem;  // thread-safe
   LearnerParams params;
+  std::string mode;  // the learner mode they were made with (given, or the system's default_mode)
   IntegratorSpec integrator;
   std::string shape_key;  // learners of points with equal keys may share a batch
   std::string summary;    // the system's shape in words ("eta=4 k=32")

@@ -56,6 +56,7 @@ struct SystemBuild {
   std::string summary;          // the shape in words for train's header ("eta=4 k=32")
   LearnerDefaults learner_defaults = nullptr;  // applied after the mode, before explicit keys
   std::string default_integrator = "dopri";
+  std::string default_mode = "value";  // the learner mode when none is given (the serpent's: steady)
   RateDisplay rate_display{};
 };
 
