@@ -310,7 +310,8 @@ double LearnerBatch::value_variance(int lane, int s) const {
   return ring_variance(v_hist, *this, s * W, W, lane);
 }
 
-bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride) {
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
+                        bool or_along) {
   const BatchShape& sh = b.shape();
   const int nI = sh.n_internal, m = sh.n_input;
   for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
@@ -325,7 +326,7 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
       dot = b.axis_sign()[static_cast<std::size_t>(face)] * b.controllers[b.at(a * m + only, lane)];
     else
       for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
-    if (dot < 0.0) {
+    if (dot < 0.0 || (or_along && dot == 0.0)) {
       bits[static_cast<std::size_t>(a / 64) * bits_stride] |= std::uint64_t{1} << (a % 64);
       any = true;
     }
@@ -356,6 +357,7 @@ bool LearnerBatch::rebuild_caches(int lane) {
   if (system_->internal_rate_is_input()) {
     for (int i = 0; i < shape_.eta; ++i) {
       all = inward_controllers(*this, lane, i, &inward_bits[at(i * words, lane)], S) && all;
+      inward_controllers(*this, lane, i, &away_bits[at(i * words, lane)], S, /*or_along=*/true);
       for (int w = 0; w < words; ++w) valid_bits[at((i + 1) * words + w, lane)] = inward_bits[at(i * words + w, lane)];
     }
     if (!axis_index_.empty()) rebuild_flight_cache(lane);

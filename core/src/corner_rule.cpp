@@ -43,8 +43,11 @@ namespace {
 double touch_distance(const LearnerBatch& b, int lane) { return 1e-9 * b.corner_eps[static_cast<std::size_t>(lane)] + 1e-12; }
 }  // namespace
 
-// f_I = u: E(s) AND "inward at face j" for every other face the state is near, a few word ANDs;
-// else the same for the faces it touches. Returns false when neither leaves a controller.
+// f_I = u: E(s) AND, for every other face the state is near, "inward" where it touches the face
+// and "inward or along it" where it only nears it (a controller along a face, d.u = 0, never
+// brings the state nearer, so no segment can shrink there: with controllers that move few joints
+// most are along most faces); a few word ANDs. Else "inward" at the touched faces only. Returns
+// false when neither leaves a controller.
 bool CornerRule::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
   const int words = b.shape().words();
   const double touch = touch_distance(b, lane);
@@ -52,9 +55,11 @@ bool CornerRule::corner_by_bitsets(LearnerBatch& b, int lane, int s) {
     std::uint64_t any = 0;
     for (int w = 0; w < words; ++w) {
       std::uint64_t m = b.valid_bits[b.at(s * words + w, lane)];
-      for (int i : near_faces_)
-        if (i != s - 1 && (!touched_only || guards_[static_cast<std::size_t>(i)] >= -touch))
-          m &= b.inward_bits[b.at(i * words + w, lane)];
+      for (int i : near_faces_) {
+        const bool touched = guards_[static_cast<std::size_t>(i)] >= -touch;
+        if (i == s - 1 || (touched_only && !touched)) continue;
+        m &= (touched ? b.inward_bits : b.away_bits)[b.at(i * words + w, lane)];
+      }
       allowed_bits_[static_cast<std::size_t>(w)] = m;
       any |= m;
     }

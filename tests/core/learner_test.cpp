@@ -408,3 +408,40 @@ TEST(Learner, MaxStateExplorationsCapsEachStatesExplorations) {
 }
 }  // namespace
 }  // namespace hybridlearn
+
+namespace hybridlearn {
+namespace {
+
+// The corner rule (core/corner_rule.hpp) in the exact box [-1, 1]^2 (faces +x, -x, +y, -y at 0.5)
+// with the controllers +x, +y, -x, -y: after a hit of +y at (0.45, 0.5) the state is near +x
+// (0.05 away) without touching it. E = {-y}, which flies along +x (d.u = 0): it never brings the
+// state nearer, so it is allowed without the counted fallback. Before, the rule asked for
+// "inward" at +x, left nothing, and fell back on every such hit (serpent libraries whose
+// controllers move one or two joints: a fallback at nearly every decision).
+TEST(CornerRule, AControllerAlongANearFaceIsAllowedWithoutAFallback) {
+  LearningProblem p = testing::square_problem();
+  p.boundaries = BoundarySet::axis_aligned(-Eigen::Vector2d::Ones(), Eigen::Vector2d::Ones(), 0.05);
+  p.boundaries.offsets.setConstant(0.5);
+  LearnerParams params;
+  params.corner_eps = 0.1;
+  LearnerBatch b({p}, {params}, {1});
+  b.x[b.at(0, 0)] = 0.45;
+  b.x[b.at(1, 0)] = 0.5;
+  CornerRule rule;
+  rule.allow(b, 0, 3);  // boundary state 3: face 2 (+y) was hit
+  std::vector<int> allowed;
+  for_each_bit(rule.allowed(), 1, b.shape().words(), [&](int a) { allowed.push_back(a); });
+  EXPECT_EQ(allowed, std::vector<int>{3});  // -y
+  EXPECT_EQ(b.corner_fallbacks[0], 0);
+  // Touching +x instead (x = 0.5): along is not enough there and -y is not inward, so the rule
+  // falls back (counted) on the rates, which leave -y as the least bad.
+  b.x[b.at(0, 0)] = 0.5;
+  rule.allow(b, 0, 3);
+  allowed.clear();
+  for_each_bit(rule.allowed(), 1, b.shape().words(), [&](int a) { allowed.push_back(a); });
+  EXPECT_EQ(allowed, std::vector<int>{3});
+  EXPECT_EQ(b.corner_fallbacks[0], 1);
+}
+
+}  // namespace
+}  // namespace hybridlearn

@@ -81,6 +81,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   /* ---- derived, read-mostly caches (rebuild_caches) ---- */                                               \
   X(valid_bits, std::uint64_t, s.states() * s.words(), 0, cache, "((eta+1)*words) E(beta) as bitsets")       \
   X(inward_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a < 0 (f_I = u only)") \
+  X(away_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a <= 0, never nearer (f_I = u only)") \
   /* lane-major, unlike the rest: lane l's k*m floats are [l*k*m, (l+1)*k*m), so one lane's flights scan  \
      contiguous memory (core/flights.hpp). Filled for f_I = u with axis-aligned faces only. */            \
   X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
@@ -257,6 +258,8 @@ class LearnerBatch {
 // (of `words` words at bits[w * bits_stride]) when controller a points into D-bar at face i,
 // d_i . u_a < 0 (condition (3)); controller a's inputs are rows a*m .. a*m + n_I - 1. Returns
 // whether any controller does.
-bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride);
+// or_along: also those along the face (d_i.u_a = 0), which never bring the state nearer to it.
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
+                        bool or_along = false);
 
 }  // namespace hybridlearn
