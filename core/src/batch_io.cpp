@@ -192,7 +192,7 @@ std::vector<std::vector<unsigned char>> read_sections(Reader& r, const std::vect
     if (elem != s.elem || count != s.count) throw ValidationError(who, std::string("is corrupt (size of ") + s.name + ")");
     std::vector<unsigned char>& v = bytes.emplace_back(s.elem * s.count);
     r.raw(v.data(), v.size(), s.name);
-    if (s.role == BufferRole::param && std::memcmp(v.data(), s.data, v.size()) != 0)
+    if (s.role == BufferRole::param && !v.empty() && std::memcmp(v.data(), s.data, v.size()) != 0)
       throw ValidationError(who, std::string("was saved for a different problem (its ") + s.name +
                                      " differ: use the same --seed and set-up options)");
   }
@@ -209,7 +209,8 @@ void load_batch_state(LearnerBatch& b, std::istream& in, const std::string& who)
   const auto bytes = read_sections(r, secs, who);
   std::vector<LaneResult> results(b.results.size());
   for (LaneResult& res : results) result_fields(r, res);
-  for (std::size_t i = 0; i < secs.size(); ++i) std::memcpy(secs[i].data, bytes[i].data(), bytes[i].size());
+  for (std::size_t i = 0; i < secs.size(); ++i)
+    if (!bytes[i].empty()) std::memcpy(secs[i].data, bytes[i].data(), bytes[i].size());  // best_q may have no rows
   b.results = std::move(results);
   for (int l = 0; l < b.lanes(); ++l) b.rebuild_caches(l);
 }
