@@ -1,8 +1,11 @@
 #include "train.hpp"
 
+#include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 #include "hybridlearn/base/error.hpp"
@@ -31,6 +34,22 @@ std::int64_t root_value(const char* key, const std::string& text) {
   } catch (const ValidationError& e) {
     throw ValidationError(std::string("--") + key, e.reason());
   }
+}
+
+// --seed as given, up to 2^64 - 1: results.csv prints learner seeds that large, and `train --seed S`
+// is learner S's problem. The schema's seed key is a TOML integer (at most 2^63 - 1), so anything
+// that is not plain digits within range gets the schema's own error.
+std::uint64_t seed_value(const std::string& text) {
+  const bool digits = !text.empty() && text.size() <= 20 &&
+                      std::all_of(text.begin(), text.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
+  if (digits) {
+    errno = 0;
+    char* end = nullptr;
+    const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
+    if (errno == 0 && *end == '\0') return v;
+    if (errno == ERANGE) throw ValidationError("--seed", "must be at most 18446744073709551615, got '" + text + "'");
+  }
+  return static_cast<std::uint64_t>(root_value("seed", text));
 }
 
 struct Tally {
@@ -126,7 +145,7 @@ void write_results(const std::string& path, const SweepConfig& c, const std::vec
 SweepConfig train_config(const TrainOptions& o) {
   Settings s = o.flags.given();
   if (!s.count("system.name")) s["system.name"] = Setting{system_registry().front().name, 0};  // the first built-in
-  const auto seed = static_cast<std::uint64_t>(root_value("seed", o.seed));
+  const std::uint64_t seed = seed_value(o.seed);
   const int trials = static_cast<int>(root_value("trials", o.trials));
   const int batch = static_cast<int>(root_value("batch", o.batch));
   if (o.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
