@@ -10,6 +10,16 @@
 
 namespace hybridlearn {
 
+namespace {
+// d_i.(x - centre): where the lane's state is along face i's normal (its offset if on the face).
+double position_along(const LearnerBatch& b, int lane, int i) {
+  const int nI = b.shape().n_internal;
+  double pos = 0.0;
+  for (int j = 0; j < nI; ++j) pos += b.normals[b.at(i * nI + j, lane)] * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]);
+  return pos;
+}
+}  // namespace
+
 Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learning) {
   const LearnerParams& P = b.params(lane);
   const int k = b.shape().k, words = b.shape().words();
@@ -283,15 +293,11 @@ void Learner::update_q(LearnerBatch& b, const Hit& h) {
 // would sit outside D-bar, and at the next corner no controller could leave every face it is
 // outside of. Applies the pending moves of every face but the one just hit.
 void Learner::apply_pending_steps(LearnerBatch& b, int lane, int hit_face) {
-  const int nI = b.shape().n_internal;
   for (int j = 0; j < b.shape().eta; ++j) {
     double& pend = b.pending_step[b.at(j, lane)];
     if (j == hit_face || pend == 0.0) continue;
-    double pos = 0.0;  // d_j.(x - centre): where the state is along d_j
-    for (int q = 0; q < nI; ++q)
-      pos += b.normals[b.at(j * nI + q, lane)] * (b.x[b.at(q, lane)] - b.centre[b.at(q, lane)]);
     double& h = b.offsets[b.at(j, lane)];
-    h = std::max({h + pend, pos, b.offset_min[b.at(j, lane)]});
+    h = std::max({h + pend, position_along(b, lane, j), b.offset_min[b.at(j, lane)]});
     pend = 0.0;
   }
 }
@@ -376,11 +382,8 @@ void Learner::restore_best(LearnerBatch& b, int lane) {
   for (int s = 0; s < sh.states(); ++s)
     for (int a = 0; a < sh.k; ++a)
       if (b.is_valid(lane, s, a)) b.set_q(lane, s, a, b.best_q[b.at(s * sh.k + a, lane)]);
-  const int nI = sh.n_internal;
   for (int i = 0; i < sh.eta; ++i) {
-    double pos = 0.0;  // d_i.(x - centre): where the state is along d_i
-    for (int j = 0; j < nI; ++j) pos += b.normals[b.at(i * nI + j, lane)] * (b.x[b.at(j, lane)] - b.centre[b.at(j, lane)]);
-    b.offsets[b.at(i, lane)] = std::max(b.best_offsets[b.at(i, lane)], pos);
+    b.offsets[b.at(i, lane)] = std::max(b.best_offsets[b.at(i, lane)], position_along(b, lane, i));
     b.pending_step[b.at(i, lane)] = 0.0;
   }
 }

@@ -1,7 +1,5 @@
 #include "hybridlearn/drivers/trainer.hpp"
 
-#include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <mutex>
 

@@ -45,6 +45,13 @@ class Replay final : public HitHandler {
   int seg_ = 0;
 };
 
+// "links, drag", or "none".
+std::string listed(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out.empty() ? "none" : out;
+}
+
 }  // namespace
 
 const SystemDescriptor& find_replay_system(const std::string& name) {
@@ -55,23 +62,14 @@ const SystemDescriptor& find_replay_system(const std::string& name) {
       throw ValidationError("system", e.reason());
     }
   }();
-  if (!d.replay.world) {
-    std::string names;
-    for (const std::string& n : replay_systems()) names += (names.empty() ? "" : ", ") + n;
-    throw ValidationError("system", "simulate cannot replay controls on '" + d.name + "' (it can on: " + names + ")");
-  }
+  if (!d.replay.world)
+    throw ValidationError("system", "simulate cannot replay controls on '" + d.name + "' (it can on: " + listed(replay_systems()) + ")");
   return d;
 }
 
 namespace {
 const SystemDescriptor& replayed_descriptor(const ReplaySetup& s) { return find_replay_system(s.system); }
 
-// "links, drag", or "none".
-std::string listed(const std::vector<std::string>& names) {
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ", ") + n;
-  return out.empty() ? "none" : out;
-}
 
 std::shared_ptr<const HybridSystem> replayed_system(const ReplaySetup& s) {
   const SystemDescriptor& d = replayed_descriptor(s);
