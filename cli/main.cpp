@@ -54,6 +54,8 @@ std::string renamed_flag(int argc, char** argv) {
   for (const hl::RenamedKey& r : hl::renamed_keys()) renamed.emplace_back(flag_of(r.old_path), flag_of(r.new_path));
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i], name = arg.substr(0, arg.find('='));
+    if (name == "--fixed-offsets")  // the search's keys are schema keys now: a flag is a key's value
+      return name + ": renamed --search-offsets false (search.search_offsets in a sweep's [search])";
     for (const auto& [old, now] : renamed)
       if (name == old) return old + ": renamed " + now + " (\"checkpoint\" meant two things: greedy evaluations are --evaluate-every "
                                                      "and --evaluations, snapshots --snapshot-interval)";

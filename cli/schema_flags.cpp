@@ -57,7 +57,7 @@ std::string flag_for_culprit(const std::string& culprit) {
   const auto dot = culprit.find('.');
   if (dot == std::string::npos || culprit.find(' ') != std::string::npos) return culprit;
   const std::string section = culprit.substr(0, dot);
-  if (section != "system" && section != "learner" && section != "integrator") return culprit;
+  if (section != "system" && section != "learner" && section != "integrator" && section != "search") return culprit;
   return flag_of(section, culprit.substr(dot + 1));
 }
 

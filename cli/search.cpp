@@ -28,41 +28,22 @@ std::string offsets_text(const PolicyCandidate& c) {
   return s;
 }
 
-SearchOptions checked(const SearchCliOptions& o) {
-  SearchOptions s = o.search;
-  s.threads = o.problem.threads;
-  s.search_offsets = !o.fixed_offsets;
-  try {
-    check_search_options(s);
-  } catch (const ValidationError& e) {
-    std::string flag = e.culprit();
-    for (char& ch : flag)
-      if (ch == '_') ch = '-';
-    throw ValidationError("--" + flag, e.reason());
-  }
-  return s;
-}
-
 }  // namespace
 
 void add_search_options(CLI::App& sub, SearchCliOptions& o) {
   add_problem_options(sub, o.problem);
-  SearchOptions& s = o.search;
-  sub.add_option("--population", s.population, "Candidates per generation (lanes)")->capture_default_str();
-  sub.add_option("--generations", s.generations, "Generations of the cross-entropy method")->capture_default_str();
-  sub.add_option("--elite-fraction", s.elite_fraction, "Fraction of a generation the distributions move towards")
-      ->capture_default_str();
-  sub.add_option("--smoothing", s.smoothing, "Weight of the elite in each new distribution")->capture_default_str();
-  sub.add_option("--final-eval-hits", s.final_eval_hits, "Hits the finalists are measured over again")->capture_default_str();
-  sub.add_option("--finalists", s.finalists, "Best candidates of all generations measured again")->capture_default_str();
-  sub.add_flag("--fixed-offsets", o.fixed_offsets, "Search the table only; the boundaries stay at their initial offsets");
+  std::vector<KeySpec> keys;
+  for (const KeySpec& k : search_key_specs())
+    if (k.name != "ceiling") keys.push_back(k);  // what this command does
+  o.problem.flags.add(sub, "search", keys);
   sub.add_option("--out", o.out, "Write one CSV row per trial (ceiling, budget, the best table and offsets)");
 }
 
 int run_search(const SearchCliOptions& o) {
-  const SearchOptions s = checked(o);
   const SweepConfig c = train_config(o.problem);
   const SweepPoint& pt = c.points[0];
+  SearchOptions s = pt.search;
+  s.threads = o.problem.threads;
   const IntegratorFactory factory = make_integrator_factory(pt.integrator);
   std::ofstream out;
   if (!o.out.empty()) {

@@ -12,10 +12,8 @@
 namespace hybridlearn::cli {
 
 struct SearchCliOptions {
-  TrainOptions problem;  // system, learner, integrator keys, seed, trials, threads
-  SearchOptions search;
-  bool fixed_offsets = false;
-  std::string out;  // one CSV row per trial
+  TrainOptions problem;  // system, learner, integrator and search keys, seed, trials, threads
+  std::string out;       // one CSV row per trial
 };
 
 void add_search_options(CLI::App& sub, SearchCliOptions& o);

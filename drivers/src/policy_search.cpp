@@ -27,6 +27,43 @@ void check_search_options(const SearchOptions& o) {
   need(o.chunk_lanes >= 1, "chunk_lanes", "must be at least 1");
 }
 
+const std::vector<KeySpec>& search_key_specs() {
+  static const std::vector<KeySpec> keys = [] {
+    const SearchOptions d;
+    const double inf = std::numeric_limits<double>::infinity();
+    return std::vector<KeySpec>{
+        key_bool("ceiling", false, "search each learner's ceiling too (the columns ceiling, pct_ceiling; sweeps only)"),
+        key_integer("population", d.population, "candidates per generation (lanes)", 2, 1 << 20),
+        key_integer("generations", d.generations, "generations of the cross-entropy method", 1, 1 << 20),
+        key_real("elite_fraction", d.elite_fraction, "fraction of a generation the distributions move towards", 0, 1, true),
+        key_real("smoothing", d.smoothing, "weight of the elite in each new distribution", 0, 1, true),
+        key_integer("final_eval_hits", d.final_eval_hits, "hits the finalists are measured over again", 1, inf),
+        key_integer("finalists", d.finalists, "best candidates of all generations measured again", 1, 1 << 20),
+        key_bool("search_offsets", d.search_offsets,
+                 "search the boundary offsets too (false: they stay at their initial offsets)")};
+  }();
+  return keys;
+}
+
+SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys, bool* ceiling) {
+  SearchOptions o;
+  for (const auto& [name, v] : keys) {
+    const KeySpec* spec = find_key(search_key_specs(), name);
+    if (!spec) throw ValidationError(name, "not a search key (expected one of " + key_names(search_key_specs()) + ")");
+    check_value(*spec, v);
+    if (name == "ceiling" && ceiling) *ceiling = as_bool(v);
+    if (name == "population") o.population = static_cast<int>(as_integer(v));
+    if (name == "generations") o.generations = static_cast<int>(as_integer(v));
+    if (name == "elite_fraction") o.elite_fraction = as_real(v);
+    if (name == "smoothing") o.smoothing = as_real(v);
+    if (name == "final_eval_hits") o.final_eval_hits = as_integer(v);
+    if (name == "finalists") o.finalists = static_cast<int>(as_integer(v));
+    if (name == "search_offsets") o.search_offsets = as_bool(v);
+  }
+  check_search_options(o);
+  return o;
+}
+
 namespace {
 
 // The search distributions: a categorical over E(s) per boundary state, a normal per offset.

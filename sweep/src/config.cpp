@@ -64,7 +64,8 @@ class Parser {
   // system.* keys are checked once the system's name is known (it can be a grid axis).
   KeyType kind_of_path(const std::string& path, int line) const {
     const auto dot = path.find('.');
-    if (dot == std::string::npos) fail(line, path, "a grid key must be 'section.key' (system., learner. or integrator.)");
+    if (dot == std::string::npos)
+      fail(line, path, "a grid key must be 'section.key' (system., learner., integrator. or search.)");
     const std::string sec = path.substr(0, dot), key = path.substr(dot + 1);
     if (sec == "learner") {
       if (auto* k = find_key(learner_key_specs(), key)) return k->type;
@@ -75,13 +76,25 @@ class Parser {
       if (auto* k = find_key(integrator_keys(), key)) return k->type;
       fail(line, path, "unknown integrator key (expected one of " + key_names(integrator_keys()) + ")");
     }
+    if (sec == "search") {
+      if (auto* k = find_key(search_key_specs(), key)) return k->type;
+      fail(line, path, "unknown search key (expected one of " + key_names(search_key_specs()) + ")");
+    }
     if (sec == "system") {
       if (key == "name") return KeyType::choice;
       for (const auto& d : system_registry())
         if (auto* k = find_key(d.keys, key)) return k->type;
       fail(line, path, "unknown system key");
     }
-    fail(line, path, "unknown section '" + sec + "' (grid keys start with system., learner. or integrator.)");
+    fail(line, path, "unknown section '" + sec + "' (grid keys start with system., learner., integrator. or search.)");
+  }
+
+  // The keys of a section whose keys are fixed (system keys depend on the system: nullptr).
+  static const std::vector<KeySpec>* section_keys(const std::string& sec) {
+    if (sec == "learner") return &learner_key_specs();
+    if (sec == "integrator") return &integrator_keys();
+    if (sec == "search") return &search_key_specs();
+    return nullptr;
   }
 
   void section(const toml::node& node, const std::string& sec, const std::vector<KeySpec>* keys, Settings& out) {
@@ -117,8 +130,8 @@ class Parser {
     for (auto&& [k, v] : root) {
       const std::string key(k.str());
       const int line = line_of(v);
-      if (key == "system" || key == "learner" || key == "integrator") {
-        section(v, key, key == "learner" ? &learner_key_specs() : key == "integrator" ? &integrator_keys() : nullptr, base);
+      if (key == "system" || key == "learner" || key == "integrator" || key == "search") {
+        section(v, key, section_keys(key), base);
       } else if (key == "output") {
         output(v, c);
       } else if (key == "grid") {
@@ -126,10 +139,10 @@ class Parser {
       } else if (const KeySpec* spec = find_key(sweep_root_keys(), key)) {
         root_key(*spec, scalar(v, spec->type, key), line, c);
       } else if (v.is_table()) {
-        fail(line, key, "unknown table (expected [system], [learner], [integrator], [output] or [grid])");
+        fail(line, key, "unknown table (expected [system], [learner], [integrator], [search], [output] or [grid])");
       } else {
         fail(line, key, "unknown key (expected one of " + key_names(sweep_root_keys()) +
-                            " or the tables [system], [learner], [integrator], [output], [grid])");
+                            " or the tables [system], [learner], [integrator], [search], [output], [grid])");
       }
     }
     order_axes(axes, c);

@@ -93,6 +93,13 @@ IntegratorSpec integrator_of(const Settings& s, const SystemBuild& b) {
   });
 }
 
+SearchOptions search_of(const Settings& s, bool& ceiling) {
+  return in_section("search", search_key_specs(), [&] {
+    const auto given = section_values(s, "search", false);
+    return search_options_of({given.begin(), given.end()}, &ceiling);
+  });
+}
+
 }  // namespace
 
 SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& systems, const SweepLimits& limits) {
@@ -109,6 +116,7 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   pt.mode = b.default_mode;
   pt.params = learner_params_of(s, b.learner_defaults, pt.mode);
   pt.integrator = integrator_of(s, b);
+  pt.search = search_of(s, pt.ceiling);
   // Build the first trial's problem now: a bad set-up fails here, naming its key, not in a worker.
   const LearningProblem first = in_section("system", d.keys, [&] { return b.make_problem(probe_seed); });
   in_section("system", d.keys, [&] { return validate_problem(first); });
@@ -192,6 +200,9 @@ std::string keys_markdown() {
   s += "### [learner]\n\nApplied in this order: the library's defaults, the mode's bundle, the system's learner "
        "defaults, then the keys given.\n\n" + markdown_table(learner_key_specs(), "learner") + "\n";
   s += "### [integrator]\n\n" + markdown_table(integrator_keys(), "integrator") + "\n";
+  s += "### [search]\n\nThe ceiling: a policy search over the learner's own policy class for its problem "
+       "(docs/algorithm.md, \"Ceiling\"). `hybridlearn search` takes the same keys as flags (all but ceiling).\n\n" +
+       markdown_table(search_key_specs(), "search") + "\n";
   for (const auto& d : system_registry())
     s += "### [system] name = \"" + d.name + "\"\n\n" + d.doc + ".\n\n" + markdown_table(d.keys, "system") + "\n";
   return s;

@@ -64,6 +64,11 @@ void set_percentages(LaneResult& r, const std::vector<ReferenceRate>& refs) {
   r.pct_bound = pct(1);
 }
 
+void set_ceiling(LaneResult& r, double ceiling) {
+  r.ceiling = ceiling;
+  r.pct_ceiling = !r.failed() && ceiling > 0 ? 100.0 * r.greedy_rate / ceiling : std::numeric_limits<double>::quiet_NaN();
+}
+
 std::string csv_quote(const std::string& f) {
   if (f.find_first_of(",\" \r\n") == std::string::npos) return f;
   std::string q = "\"";

@@ -11,6 +11,7 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <set>
 #include <sstream>
@@ -86,6 +87,26 @@ nlohmann::json machine_json() {
   return m;
 }
 
+// The ceilings of the learners of `idx` whose point asks for one (search.ceiling), in index
+// order, each search parallel across the run's threads; NaN where every candidate failed.
+std::map<int, double> search_ceilings(const SweepConfig& c, const std::vector<int>& idx, const IntegratorFactory& factory,
+                                      const RunOptions& o) {
+  std::map<int, double> out;
+  for (int i : idx) {
+    const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
+    if (!p.ceiling) continue;
+    if (o.cancel && o.cancel->load()) break;
+    SearchOptions s = p.search;
+    s.threads = o.threads;
+    try {
+      out[i] = search_policy(p.make_problem(c.seed_of(i)), p.params, factory, s, c.seed_of(i)).ceiling;
+    } catch (const Error&) {
+      out[i] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 ShardSpec parse_shard(const std::string& text, const std::string& culprit) {
@@ -146,6 +167,9 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
              shape_id.at(c.points[static_cast<std::size_t>(c.point_of(b))].shape_key);
     });
     const IntegratorSpec& spec = c.points[static_cast<std::size_t>(c.point_of(idx.front()))].integrator;
+    const IntegratorFactory factory = make_integrator_factory(spec);
+    const std::map<int, double> ceilings = search_ceilings(c, idx, factory, o);
+    if (o.cancel && o.cancel->load()) return;
     LearnerSource src;
     src.count = static_cast<int>(idx.size());
     src.problem = [&](int j) {
@@ -185,13 +209,14 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
         const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
         LaneResult r = res[j - lo];
         set_percentages(r, p.system->references());
+        if (auto it = ceilings.find(i); it != ceilings.end()) set_ceiling(r, it->second);
         on_row(i, format_result_row(i, c.point_of(i), c.trial_of(i), p.coords, r, c.wall_time), r);
         auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
         if (t != traces.end()) t->second->close();
       }
       if (o.after_batch) o.after_batch();
     };
-    train_parallel(src, make_integrator_factory(spec), po);
+    train_parallel(src, factory, po);
     if (o.cancel && o.cancel->load()) return;
   }
 }

@@ -14,6 +14,7 @@
 #include <string>
 
 #include "hybridlearn/base/rng.hpp"
+#include "hybridlearn/drivers/policy_search.hpp"
 #include "hybridlearn/integrators/analytic.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/systems/brockett.hpp"
@@ -237,6 +238,39 @@ TEST_F(SweepRunner, ResumeRefusesATamperedFile) {
     FAIL();
   } catch (const ValidationError& e) {
     EXPECT_NE(std::string(e.what()).find("no newline"), std::string::npos) << e.what();
+  }
+}
+
+// [search] ceiling = true: each row's ceiling is search_policy's for that learner's problem and
+// seed, and pct_ceiling = 100 greedy_rate / ceiling; thread counts do not change a digit.
+TEST(SweepCeiling, IsTheSearchsOwnForEachLearner) {
+  const SweepConfig c = parse_sweep_config_text(R"(seed = 3
+trials = 2
+[system]
+name = "brockett"
+[learner]
+max_hits = 2000
+eval_hits = 300
+[search]
+ceiling = true
+population = 16
+generations = 2
+final_eval_hits = 500
+[output]
+wall_time = false
+)", "ceiling.toml");
+  const std::string d1 = fresh_dir("ceiling1"), d2 = fresh_dir("ceiling2");
+  run(c, d1, 1, 1);
+  run(c, d2, 2, 2);
+  EXPECT_EQ(slurp(d1 + "/results.csv"), slurp(d2 + "/results.csv"));
+  const ResultsTable t = read_results(d1 + "/results.csv", "", 2, false);
+  const SweepPoint& p = c.points[0];
+  for (int i = 0; i < 2; ++i) {
+    const LaneResult r = parse_result_row(split_csv_line(t.rows.at(i).substr(0, t.rows.at(i).size() - 1)), 0, false);
+    const SearchResult s = search_policy(p.make_problem(c.seed_of(i)), p.params,
+                                         [] { return std::make_unique<AnalyticIntegrator>(); }, p.search, c.seed_of(i));
+    EXPECT_EQ(r.ceiling, s.ceiling) << "learner " << i;
+    EXPECT_DOUBLE_EQ(r.pct_ceiling, 100.0 * r.greedy_rate / s.ceiling);
   }
 }
 

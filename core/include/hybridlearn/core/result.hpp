@@ -66,6 +66,10 @@ enum class ResultColumn : std::uint8_t { always, timed, never };
   X(low_window_after_steady, double, maybe, always, 21,                                                          \
     "the lowest such window rate among the windows that start once the learner is steady: how well it holds its " \
     "gait; empty when not steady, or before such a window ends")                                                 \
+  X(ceiling, double, maybe, always, -1,                                                                          \
+    "with `search.ceiling`: the rate of the best policy a search found for this learner's problem (its ceiling, " \
+    "docs/algorithm.md); empty without, or when every candidate failed")                                                                       \
+  X(pct_ceiling, double, maybe, always, -1, "100 greedy_rate / ceiling; empty without a ceiling, or when failed") \
   X(hits_to_target, long, hits, always, 17,                                                                      \
     "with `learner.evaluate_every` > 0: the first evaluation (in learning hits) from which every later one and "  \
     "greedy_rate reach `learner.target_rate`; empty when that never holds to the end, or without evaluations")     \

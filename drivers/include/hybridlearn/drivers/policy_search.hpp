@@ -11,10 +11,13 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
+#include "hybridlearn/core/schema.hpp"
 #include "hybridlearn/drivers/trainer.hpp"
 
 namespace hybridlearn {
@@ -50,6 +53,14 @@ struct SearchResult {
 
 // Throws ValidationError naming the option (population, generations, ...) for a bad one.
 void check_search_options(const SearchOptions& options);
+
+// The search's keys, once: a sweep's [search] table, `hybridlearn search`'s flags and the docs'
+// key table. `ceiling` (sweeps only) asks for a search per learner (results' ceiling, pct_ceiling);
+// the others are SearchOptions' members of the same name (search_offsets: its search_offsets).
+const std::vector<KeySpec>& search_key_specs();
+// Defaults with the given keys applied, each checked (ValidationError names the key).
+// `ceiling`, if given, is returned through *ceiling.
+SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys, bool* ceiling = nullptr);
 
 SearchResult search_policy(const LearningProblem& problem, const LearnerParams& params,
                            const IntegratorFactory& make_integrator, const SearchOptions& options, std::uint64_t seed);

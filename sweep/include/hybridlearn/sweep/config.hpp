@@ -6,6 +6,7 @@
 //   [system]      name = "brockett"   boundaries = 4   controllers = 32
 //   [learner]     mode = "value"      alpha = 0.75 ...
 //   [integrator]  name = "analytic"   (rtol, atol)
+//   [search]      ceiling = true      population = 1024 ...   (each learner's ceiling, too)
 //   [output]      traces = [0, 1]     wall_time = true
 //   [grid]        "learner.mode" = ["value", "literal"]
 //                 shape = [{"system.boundaries" = 4, "system.controllers" = 32},
@@ -29,6 +30,7 @@
 #include "hybridlearn/core/learner_params.hpp"
 #include "hybridlearn/core/problem.hpp"
 #include "hybridlearn/core/schema.hpp"
+#include "hybridlearn/drivers/policy_search.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/systems/registry.hpp"
 
@@ -46,7 +48,7 @@ struct Setting {
   ConfigValue value;
   int line = 0;  // where it was written (a grid entry's line for grid values); 0: not in the file
 };
-// "section.key" -> setting, for the sections system, learner and integrator.
+// "section.key" -> setting, for the sections system, learner, integrator and search.
 using Settings = std::map<std::string, Setting>;
 
 // One grid point, resolved: everything needed to build its learners.
@@ -58,6 +60,8 @@ struct SweepPoint {
   LearnerParams params;
   std::string mode;  // the learner mode they were made with (given, or the system's default_mode)
   IntegratorSpec integrator;
+  SearchOptions search;        // the [search] keys (threads: the run's)
+  bool ceiling = false;        // search.ceiling: each learner's ceiling is searched too
   std::string shape_key;  // learners of points with equal keys may share a batch
   std::string summary;    // the system's shape in words ("eta=4 k=32")
   RateDisplay rate_display;  // how train prints a rate (SystemBuild::rate_display)

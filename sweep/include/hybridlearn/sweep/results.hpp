@@ -25,6 +25,8 @@ std::string results_header(const std::vector<std::string>& coord_names, bool wal
 // pct_reference / pct_bound: 100 greedy_rate over the system's first / second reference rate
 // (NaN, an empty cell, when it has none or the learner failed).
 void set_percentages(LaneResult& r, const std::vector<ReferenceRate>& refs);
+// ceiling and pct_ceiling (a ceiling <= 0 gives no percentage).
+void set_ceiling(LaneResult& r, double ceiling);
 // One row (with its newline) for learner `learner` (set_percentages first).
 std::string format_result_row(int learner, int point, int trial, const std::vector<std::string>& coords,
                               const LaneResult& r, bool wall_time);
