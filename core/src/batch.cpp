@@ -134,6 +134,19 @@ LearnerBatch::LearnerBatch(const LearnerBatch& src, std::span<const int> lanes)
 
 LearnerBatch LearnerBatch::clone_lanes(std::span<const int> lanes) const { return LearnerBatch(*this, lanes); }
 
+void LearnerBatch::assign_lane(int dst, int src) {
+  auto copy = [&](auto& buf, std::string_view name) {
+    if (name == "rng" || name == "group" || name == "steps" || name == "rhs_evals") return;
+    copy_lane(buf, stride_, dst, buf, stride_, src, name == "flight_recip");
+  };
+#define HYBRIDLEARN_COPY_WITHIN(name, type, rows, init, role, doc) copy(name, #name);
+#define HYBRIDLEARN_COPY_TUNE_WITHIN(name, type, rows, init, role, doc) copy(tune.name, "tune." #name);
+  HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_COPY_WITHIN)
+  HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_COPY_TUNE_WITHIN)
+#undef HYBRIDLEARN_COPY_WITHIN
+#undef HYBRIDLEARN_COPY_TUNE_WITHIN
+}
+
 // Validates each lane's parameters and problem against the batch's shape and returns its E(beta);
 // errors name "learner <i>: ...".
 std::vector<ValidSets> LearnerBatch::validate_lanes(const std::vector<LearningProblem>& problems,
@@ -205,6 +218,7 @@ void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& v
   }
   for (int j = 0; j < nI; ++j) centre[at(j, l)] = p.boundaries.centre[j];
   problem_id[static_cast<std::size_t>(l)] = fingerprint(p);
+  group[static_cast<std::size_t>(l)] = l;  // alone; the trainer groups the lanes of a learner with lanes > 1
   // E(beta) as validated; for f_I = u rebuild_caches recomputes it from the buffers just written.
   const int words = shape_.words();
   for (int s = 0; s <= eta; ++s)

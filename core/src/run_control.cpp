@@ -1,6 +1,8 @@
 // Run control: pausing a batch for evaluations and snapshots, and train(), which drives a batch
 // from its start (or a snapshot) to its results.
+#include <algorithm>
 #include <limits>
+#include <map>
 #include <vector>
 
 #include "hybridlearn/core/learner.hpp"
@@ -42,6 +44,10 @@ void Learner::pause_at_hit(LearnerBatch& b, int lane) {
     b.evaluation_due[L] = 1;
     pause_lane(b, lane);
   }
+  if (b.params(lane).lanes > 1 && ph == LanePhase::learning && b.hits[L] % b.params(lane).exchange_every == 0) {
+    b.exchange_due[L] = 1;
+    pause_lane(b, lane);
+  }
   if (pausing_) pause_lane(b, lane);
 }
 
@@ -65,6 +71,47 @@ void run_due_evaluations(LearnerBatch& b, std::span<const int> lanes, SegmentInt
 }  // namespace
 
 namespace {
+double rate_since_exchange(const LearnerBatch& b, int l) {
+  const auto L = static_cast<std::size_t>(l);
+  const double r = b.x[b.at(b.system().reward_row(), l)];
+  return b.t[L] > b.xchg_t0[L] ? (r - b.xchg_r0[L]) / (b.t[L] - b.xchg_t0[L]) : 0.0;
+}
+
+}  // namespace
+
+void exchange_lanes(LearnerBatch& b, std::span<const int> lanes) {
+  const int n = static_cast<int>(lanes.size());
+  std::vector<double> rate;
+  for (int l : lanes) rate.push_back(rate_since_exchange(b, l));
+  std::vector<int> order(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::stable_sort(order.begin(), order.end(), [&](int a, int c) { return rate[static_cast<std::size_t>(a)] > rate[static_cast<std::size_t>(c)]; });
+  const int m = std::min(n / 2, static_cast<int>(b.params(lanes.front()).replace_fraction * n));
+  for (int j = 0; j < m; ++j)
+    b.assign_lane(lanes[static_cast<std::size_t>(order[static_cast<std::size_t>(n - 1 - j)])],
+                  lanes[static_cast<std::size_t>(order[static_cast<std::size_t>(j)])]);
+  for (int l : lanes) {
+    const auto L = static_cast<std::size_t>(l);
+    b.xchg_t0[L] = b.t[L];
+    b.xchg_r0[L] = b.x[b.at(b.system().reward_row(), l)];
+    b.exchange_due[L] = 0;
+  }
+}
+
+namespace {
+
+// The exchanges of the groups whose paused lanes all wait for one (a lane paused for a snapshot
+// first reaches the exchange's hit). The lanes of a group not yet ready stay waiting.
+void run_ready_exchanges(LearnerBatch& b) {
+  std::map<int, std::vector<int>> paused;  // group -> its paused lanes, ascending
+  for (int l = 0; l < b.lanes(); ++l)
+    if (b.phase[static_cast<std::size_t>(l)] == LanePhase::paused) paused[b.group[static_cast<std::size_t>(l)]].push_back(l);
+  for (const auto& [g, lanes] : paused) {
+    const bool ready = std::all_of(lanes.begin(), lanes.end(), [&](int l) { return b.exchange_due[static_cast<std::size_t>(l)] != 0; });
+    if (ready) exchange_lanes(b, lanes);
+  }
+}
+
 std::vector<int> lanes_where(const LearnerBatch& b, bool (*pred)(const LearnerBatch&, std::size_t)) {
   std::vector<int> out;
   for (int l = 0; l < b.lanes(); ++l)
@@ -96,7 +143,9 @@ void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace,
         return;
       }
     }
-    for (int l : paused) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
+    run_ready_exchanges(batch);
+    for (int l : paused)
+      if (!batch.exchange_due[static_cast<std::size_t>(l)]) batch.phase[static_cast<std::size_t>(l)] = batch.resume_phase[static_cast<std::size_t>(l)];
     integrator.run(batch, learner);
   }
 }

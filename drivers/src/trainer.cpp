@@ -1,6 +1,9 @@
 #include "hybridlearn/drivers/trainer.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
 #include <mutex>
 
 #include "hybridlearn/base/error.hpp"
@@ -23,6 +26,98 @@ struct ChunkTrace final : TraceSink {
   }
 };
 
+// Chunk boundaries: learners until the chunk holds chunk_lanes lanes (a learner with more lanes
+// is a chunk of its own), and wherever the group changes.
+std::vector<int> chunk_starts(const LearnerSource& src, int chunk_lanes) {
+  std::vector<int> starts;
+  for (int i = 0, lanes = 0; i < src.count; ++i) {
+    const int n = src.params(i).lanes;
+    if (i == 0 || lanes + n > chunk_lanes || (src.group && src.group(i) != src.group(i - 1))) {
+      starts.push_back(i);
+      lanes = 0;
+    }
+    lanes += n;
+  }
+  starts.push_back(src.count);
+  return starts;
+}
+
+// A chunk's lanes: learner j (of the chunk) has params.lanes of them, from lane first[j] on, all
+// with its problem; its first lane has its seed, lane g > 0 of it derive_seed(seed, g).
+struct ChunkLanes {
+  std::vector<LearningProblem> problems;
+  std::vector<LearnerParams> params;
+  std::vector<std::uint64_t> seeds;
+  std::vector<int> learner, first;  // (lanes) the lane's learner; (learners) its first lane
+};
+
+ChunkLanes chunk_lanes(const LearnerSource& src, int lo, int hi) {
+  ChunkLanes c;
+  for (int i = lo; i < hi; ++i) {
+    const LearningProblem p = src.problem(i);
+    const LearnerParams lp = src.params(i);
+    const std::uint64_t seed = src.seed(i);
+    c.first.push_back(static_cast<int>(c.learner.size()));
+    for (int g = 0; g < lp.lanes; ++g) {
+      c.problems.push_back(p);
+      c.params.push_back(lp);
+      c.seeds.push_back(g == 0 ? seed : derive_seed(seed, static_cast<std::uint64_t>(g)));
+      c.learner.push_back(i - lo);
+    }
+  }
+  return c;
+}
+
+// With evaluations, a group's rate at each is the best of its lanes' (the best policy it holds
+// then), and hits_to_target follows from those and the result's greedy rate.
+void merge_evaluations(const LearnerBatch& b, int first, int n, int best_lane, LaneResult& out) {
+  const long every = b.params(first).evaluate_every;
+  if (every <= 0) return;
+  std::vector<double> best;
+  for (int l = first; l < first + n; ++l) {
+    const std::vector<double>& e = b.results[static_cast<std::size_t>(l)].evaluation_rates;
+    if (l == first || e.size() > best.size()) best.resize(std::max(best.size(), e.size()), std::numeric_limits<double>::quiet_NaN());
+    for (std::size_t i = 0; i < e.size(); ++i)
+      if (std::isnan(best[i]) || e[i] > best[i]) best[i] = e[i];
+  }
+  const double target = b.params(first).target_rate;
+  long since = -1;
+  for (std::size_t i = 0; i < best.size(); ++i) {
+    if (!(best[i] >= target)) since = -1;
+    else if (since < 0) since = static_cast<long>(i + 1) * every;
+  }
+  if (since < 0) since = b.hits[static_cast<std::size_t>(best_lane)];  // the final evaluation starts the run
+  out.hits_to_target = !out.failed() && out.greedy_rate >= target ? since : -1;
+  out.evaluation_rates = std::move(best);
+}
+
+// Learner j's result: that of its lane with the highest greedy rate (the first of equals; a
+// failed lane only when all failed), with the seed and the work (hits, steps) of all its lanes.
+LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
+  const int first = c.first[static_cast<std::size_t>(j)], n = b.params(first).lanes;
+  int best = first;
+  for (int l = first + 1; l < first + n; ++l) {
+    const LaneResult &r = b.results[static_cast<std::size_t>(l)], &rb = b.results[static_cast<std::size_t>(best)];
+    if (!r.failed() && (rb.failed() || r.greedy_rate > rb.greedy_rate)) best = l;
+  }
+  long hits = 0, explore = 0, steps = 0, rhs = 0;
+  for (int l = first; l < first + n; ++l) {
+    const LaneResult& r = b.results[static_cast<std::size_t>(l)];
+    hits += r.learning_hits;
+    explore += r.explore_hits;
+    steps += r.integrator_steps;
+    rhs += r.rhs_evals;
+  }
+  LaneResult out = std::move(b.results[static_cast<std::size_t>(best)]);
+  out.seed = b.results[static_cast<std::size_t>(first)].seed;
+  out.learning_hits = hits;
+  out.explore_hits = explore;
+  out.integrator_steps = steps;
+  out.rhs_evals = rhs;
+  merge_evaluations(b, first, n, best, out);
+  return out;
+}
+
 }  // namespace
 
 std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
@@ -31,16 +126,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
   if (opt.chunk_lanes < 1) throw ValidationError("batch", "lanes per batch must be >= 1");
   if (opt.threads < 0) throw ValidationError("threads", "must be >= 0 (0 = all hardware threads)");
   std::vector<LaneResult> results(static_cast<std::size_t>(src.count));
-  const int C = opt.chunk_lanes;
-  // Chunk boundaries: every C learners, and wherever the group changes.
-  std::vector<int> starts;
-  for (int i = 0, begin = 0; i < src.count; ++i) {
-    if (i == 0 || i - begin == C || (src.group && src.group(i) != src.group(i - 1))) {
-      starts.push_back(i);
-      begin = i;
-    }
-  }
-  starts.push_back(src.count);
+  const std::vector<int> starts = chunk_starts(src, opt.chunk_lanes);
   const int chunks = static_cast<int>(starts.size()) - 1;
   std::mutex progress_mutex;
   int done = 0;
@@ -48,26 +134,22 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
   auto run_chunk = [&](int c, SegmentIntegrator& integ) {
     if (opt.cancel && opt.cancel->load(std::memory_order_relaxed)) return;
     const int lo = starts[static_cast<std::size_t>(c)], hi = starts[static_cast<std::size_t>(c) + 1];
-    std::vector<LearningProblem> probs;
-    std::vector<LearnerParams> params;
-    std::vector<std::uint64_t> seeds;
-    probs.reserve(static_cast<std::size_t>(hi - lo));
-    for (int i = lo; i < hi; ++i) {
-      probs.push_back(src.problem(i));
-      params.push_back(src.params(i));
-      seeds.push_back(src.seed(i));
-    }
+    ChunkLanes cl = chunk_lanes(src, lo, hi);
     LearnerBatch batch = [&] {
       try {
-        return LearnerBatch(probs, params, seeds);
-      } catch (const LearnerError& e) {
-        throw LearnerError(lo + e.index(), e.key(), e.reason());  // its index in the whole run, not the chunk's
+        return LearnerBatch(cl.problems, cl.params, cl.seeds);
+      } catch (const LearnerError& e) {  // its index in the whole run, not the chunk's lane
+        throw LearnerError(lo + cl.learner[static_cast<std::size_t>(e.index())], e.key(), e.reason());
       }
     }();
+    for (int l = 0; l < batch.lanes(); ++l) batch.group[static_cast<std::size_t>(l)] = cl.first[static_cast<std::size_t>(cl.learner[static_cast<std::size_t>(l)])];
     ChunkTrace chunk_trace;
     TraceSink* sink = c == 0 ? trace : nullptr;
     if (opt.trace_for) {
-      for (int i = lo; i < hi; ++i) chunk_trace.sinks.push_back(opt.trace_for(i));
+      for (int l = 0; l < batch.lanes(); ++l)  // a learner's trace is its first lane's
+        chunk_trace.sinks.push_back(cl.first[static_cast<std::size_t>(cl.learner[static_cast<std::size_t>(l)])] == l
+                                        ? opt.trace_for(lo + cl.learner[static_cast<std::size_t>(l)])
+                                        : nullptr);
       sink = &chunk_trace;
     }
     TrainControl control;
@@ -88,7 +170,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     long h = -restored_hits;
     for (int i = lo; i < hi; ++i) {
       LaneResult& r = results[static_cast<std::size_t>(i)];
-      r = std::move(batch.results[static_cast<std::size_t>(i - lo)]);
+      r = group_result(batch, cl, i - lo);
       r.finished = true;
       r.wall_s = wall;
       h += r.learning_hits;

@@ -5,6 +5,7 @@
 #include <cstring>
 #include <map>
 #include <random>
+#include <set>
 #include <string>
 
 #include "hybridlearn/base/error.hpp"
@@ -167,6 +168,63 @@ TEST(LearnerBatch, FailedLaneKeepsItsTuneFields) {
   EXPECT_TRUE(r.periodic);
   EXPECT_EQ(b.phase[1], LanePhase::failed);
   EXPECT_EQ(b.results[0].tune_start, -1);  // the other lane untouched
+}
+
+// assign_lane: every buffer of the copy equals the source's, but the lane's own random stream,
+// group and work counters; the other lanes are untouched.
+TEST(LearnerBatch, AssignLaneCopiesAllButTheLanesOwnStreamGroupAndWork) {
+  LearnerBatch b = testing::brockett_batch(4, 4, 32);
+  std::map<std::string, std::vector<double>> before;
+  b.for_each_buffer([&](const std::string& name, auto& buf, BufferRole) {
+    using T = typename std::decay_t<decltype(buf)>::value_type;
+    for (std::size_t i = 0; i < buf.size(); ++i) buf[i] = static_cast<T>(static_cast<int>((i * 7 + name.size()) % 5));
+    std::vector<double>& copy = before[name];  // (best_q has no rows without keep_best)
+    for (const auto& v : buf) copy.push_back(static_cast<double>(v));
+  });
+  b.assign_lane(2, 1);
+  const std::set<std::string> own{"rng", "group", "steps", "rhs_evals"};
+  b.for_each_buffer([&](const std::string& name, const auto& buf, BufferRole) {
+    const std::vector<double>& old = before.at(name);
+    const std::size_t rows = buf.size() / static_cast<std::size_t>(b.stride());
+    auto at = [&](std::size_t r, int lane) {  // flight_recip is lane-major
+      return name == "flight_recip" ? static_cast<std::size_t>(lane) * rows + r : r * b.stride() + static_cast<std::size_t>(lane);
+    };
+    for (std::size_t r = 0; r < rows; ++r) {
+      const double want = own.count(name) ? old[at(r, 2)] : old[at(r, 1)];
+      EXPECT_EQ(static_cast<double>(buf[at(r, 2)]), want) << name << " row " << r;
+      for (int l : {0, 1, 3}) EXPECT_EQ(static_cast<double>(buf[at(r, l)]), old[at(r, l)]) << name << " lane " << l;
+    }
+  });
+}
+
+// An exchange ranks the lanes by their reward rate since the last one: with replace_fraction 0.5
+// of 4 lanes at rates 0.1, 0.4, 0.3, 0.2, lane 0 (worst) becomes lane 1 (best), lane 3 lane 2.
+TEST(LearnerBatch, ExchangeCopiesTheBestIntoTheWorst) {
+  for (const double fraction : {0.5, 0.25}) {
+    LearnerParams p;
+    p.lanes = 4;
+    p.replace_fraction = fraction;
+    LearnerBatch b = testing::brockett_batch(4, 4, 32, p);
+    const int rr = b.system().reward_row();
+    const double rates[4] = {0.1, 0.4, 0.3, 0.2};
+    std::vector<std::uint64_t> rng0;
+    for (int l = 0; l < 4; ++l) {
+      b.t[static_cast<std::size_t>(l)] = 3.0;
+      b.xchg_t0[static_cast<std::size_t>(l)] = 1.0;
+      b.xchg_r0[static_cast<std::size_t>(l)] = 5.0;
+      b.x[b.at(rr, l)] = 5.0 + 2.0 * rates[l];
+      b.set_q(l, 0, 0, 10.0 + l);
+      rng0.push_back(b.rng[b.at(0, l)]);
+    }
+    const std::vector<int> lanes{0, 1, 2, 3};
+    exchange_lanes(b, lanes);
+    const std::vector<double> want = fraction == 0.5 ? std::vector<double>{11, 11, 12, 12} : std::vector<double>{11, 11, 12, 13};
+    for (int l = 0; l < 4; ++l) {
+      EXPECT_EQ(b.q[b.at(0, l)], want[static_cast<std::size_t>(l)]) << "lane " << l << ", fraction " << fraction;
+      EXPECT_EQ(b.rng[b.at(0, l)], rng0[static_cast<std::size_t>(l)]) << "lane " << l;  // its own stream
+      EXPECT_EQ(b.xchg_t0[static_cast<std::size_t>(l)], 3.0);  // the rates restart
+    }
+  }
 }
 
 TEST(LearnerBatch, ResultsIndependentOfBatchSizeAnalytic) { expect_batch_independent<AnalyticIntegrator>(); }

@@ -131,4 +131,33 @@ TEST(TrainParallel, BadLearnerIsNamedByItsGlobalIndex) {
   }
 }
 
+// Lanes that learn together (LearnerParams::lanes): the same numbers whatever the threads and
+// batch size, one result per learner carrying the work of all its lanes, and the exchanges
+// change what is learned (else this would not test them).
+TEST(TrainParallel, CooperativeLanesAreDeterministicAndOneResultPerLearner) {
+  LearnerSource src = serpent_source(5, 3);
+  const LearnerParams alone = src.params(0);
+  LearnerParams p = alone;
+  p.lanes = 4;
+  p.exchange_every = 250;
+  p.replace_fraction = 0.5;
+  src.params = [p](int) { return p; };
+  const IntegratorFactory f = [] { return std::make_unique<BatchedDopriIntegrator>(); };
+  const auto r1 = train_parallel(src, f, opts(1, 64)), r2 = train_parallel(src, f, opts(2, 1)),
+             r3 = train_parallel(src, f, opts(2, 6));
+  expect_same(r1, r2);
+  expect_same(r1, r3);
+  src.params = [alone](int) { return alone; };
+  const auto r0 = train_parallel(src, f, opts(2, 8));
+  ASSERT_EQ(r1.size(), 5u);
+  bool differs = false;
+  for (std::size_t i = 0; i < r1.size(); ++i) {
+    EXPECT_EQ(r1[i].seed, r0[i].seed);  // the learner's seed, not a lane's
+    EXPECT_FALSE(r1[i].failed()) << r1[i].failure;
+    EXPECT_EQ(r1[i].learning_hits, 4 * p.max_hits) << i;  // none converged in 3000 hits: 4 lanes' worth
+    differs = differs || r1[i].greedy_rate != r0[i].greedy_rate;
+  }
+  EXPECT_TRUE(differs);
+}
+
 }  // namespace hybridlearn

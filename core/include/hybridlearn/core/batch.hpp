@@ -78,6 +78,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(pending_step, double, s.eta, 0.0, state, "(eta) inward boundary moves waiting for the state to leave")  \
   X(corner_eps, double, 1, 0.0, param, "(1) absolute \"at a face\" distance")                                \
   X(problem_id, std::uint64_t, 1, 0, param, "(1) fingerprint of the lane's problem as it was loaded")       \
+  X(group, std::int32_t, 1, 0, param, "(1) the lanes of one group learn together (LearnerParams::lanes); its first lane") \
   /* ---- derived, read-mostly caches (rebuild_caches) ---- */                                               \
   X(valid_bits, std::uint64_t, s.states() * s.words(), 0, cache, "((eta+1)*words) E(beta) as bitsets")       \
   X(inward_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a < 0 (f_I = u only)") \
@@ -115,6 +116,9 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(best_offsets, double, s.eta, 0.0, state, "(eta) the offsets there")                                      \
   X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a paused lane returns to")            \
   X(evaluation_due, std::uint8_t, 1, 0, state, "(1) the lane paused for an evaluation not yet run") \
+  X(exchange_due, std::uint8_t, 1, 0, state, "(1) the lane paused for its group's exchange (lanes > 1)") \
+  X(xchg_t0, double, 1, 0.0, state, "(1) time at the group's last exchange (its rate since ranks it)") \
+  X(xchg_r0, double, 1, 0.0, state, "(1) reward accumulator there") \
   /* ---- statistics / convergence ---- */                                                                   \
   X(hits, std::int64_t, 1, 0, stat, "(1) learning hits so far")                                              \
   X(explore_hits, std::int64_t, 1, 0, stat, "(1) learning hits after an exploration")                        \
@@ -225,6 +229,10 @@ class LearnerBatch {
   // A new batch of copies of the listed lanes, every buffer and parameter as it is now (lane c of
   // the copy = lanes[c]): an evaluation runs on such a copy while the original waits.
   LearnerBatch clone_lanes(std::span<const int> lanes) const;
+  // Lane `dst` becomes a copy of lane `src` (an exchange of LearnerParams::lanes), every buffer but
+  // the ones that stay the lane's own: its random stream (rng), its group and the work it did
+  // (steps, rhs_evals). Its result slot stays its own.
+  void assign_lane(int dst, int src);
 
   std::vector<LaneResult> results;  // (lanes) preallocated result slots
 

@@ -133,9 +133,15 @@ int cycle_period(const LearnerBatch& b, int lane, long last, int window);
 // target_since is the first of the unbroken run of evaluations at >= target_rate that ends
 // there (-1: none). Returns it.
 long target_run(LearnerBatch& b, int lane, double rate);
+// An exchange of one group of lanes standing at it (LearnerParams::lanes): ranked by their reward
+// rate since the last exchange (ties: the lower lane first), the worst floor(replace_fraction n)
+// (at most n / 2) take a copy of the best (LearnerBatch::assign_lane), the r-th worst from the
+// r-th best; then every lane's rate restarts. `lanes` ascending.
+void exchange_lanes(LearnerBatch& b, std::span<const int> lanes);
 
 // Learns every lane to the end (learning, then greedy evaluation) and fills batch.results; lanes
-// with evaluations pause at each one while train() evaluates copies of them. With a control, it
+// with evaluations pause at each one while train() evaluates copies of them, and lanes of a group
+// at each exchange until the whole group stands there. With a control, it
 // also saves snapshots, and may stop early (control->stopped).
 void train(LearnerBatch& batch, SegmentIntegrator& integrator, TraceSink* trace = nullptr,
            TrainControl* control = nullptr);

@@ -54,6 +54,13 @@ struct LearnerParams {
   bool keep_best = false;
   // Learning hits per window of the results best_window_rate and low_window_after_steady.
   long rate_window = 2000;
+  // Beyond the paper: `lanes` lanes of the one problem learn together (population-based
+  // selection, docs/algorithm.md "Learning together"): each explores with its own random stream,
+  // and every exchange_every learning hits the worst replace_fraction of them (by reward rate
+  // since the last exchange) take a copy of the best. The learner's result is its best lane's.
+  int lanes = 1;
+  long exchange_every = 2000;
+  double replace_fraction = 0.25;
   double gamma = 0.25;            // discount of (10)
   double c = 0.1;                 // boundary step size
   double delta_p = 0.02;          // boundary probe size |dp| (the paper leaves it open)
