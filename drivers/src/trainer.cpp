@@ -69,14 +69,14 @@ ChunkLanes chunk_lanes(const LearnerSource& src, int lo, int hi) {
 }
 
 // With evaluations, a group's rate at each is the best of its lanes' (the best policy it holds
-// then), and hits_to_target follows from those and the result's greedy rate.
+// then), and the start of the unbroken run at >= target_rate that ends with the last of them.
 void merge_evaluations(const LearnerBatch& b, int first, int n, int best_lane, LaneResult& out) {
   const long every = b.params(first).evaluate_every;
   if (every <= 0) return;
   std::vector<double> best;
   for (int l = first; l < first + n; ++l) {
     const std::vector<double>& e = b.results[static_cast<std::size_t>(l)].evaluation_rates;
-    if (l == first || e.size() > best.size()) best.resize(std::max(best.size(), e.size()), std::numeric_limits<double>::quiet_NaN());
+    best.resize(std::max(best.size(), e.size()), std::numeric_limits<double>::quiet_NaN());
     for (std::size_t i = 0; i < e.size(); ++i)
       if (std::isnan(best[i]) || e[i] > best[i]) best[i] = e[i];
   }
@@ -87,7 +87,7 @@ void merge_evaluations(const LearnerBatch& b, int first, int n, int best_lane, L
     else if (since < 0) since = static_cast<long>(i + 1) * every;
   }
   if (since < 0) since = b.hits[static_cast<std::size_t>(best_lane)];  // the final evaluation starts the run
-  out.hits_to_target = !out.failed() && out.greedy_rate >= target ? since : -1;
+  out.hits_to_target = since;  // the caller keeps it only if the final rate reaches the target
   out.evaluation_rates = std::move(best);
 }
 
@@ -100,6 +100,9 @@ LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
     const LaneResult &r = b.results[static_cast<std::size_t>(l)], &rb = b.results[static_cast<std::size_t>(best)];
     if (!r.failed() && (rb.failed() || r.greedy_rate > rb.greedy_rate)) best = l;
   }
+  if (n == 1) return std::move(b.results[static_cast<std::size_t>(first)]);
+  LaneResult merged;
+  merge_evaluations(b, first, n, best, merged);  // before the best lane's result moves out
   long hits = 0, explore = 0, steps = 0, rhs = 0;
   for (int l = first; l < first + n; ++l) {
     const LaneResult& r = b.results[static_cast<std::size_t>(l)];
@@ -114,7 +117,10 @@ LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
   out.explore_hits = explore;
   out.integrator_steps = steps;
   out.rhs_evals = rhs;
-  merge_evaluations(b, first, n, best, out);
+  if (b.params(first).evaluate_every > 0) {
+    out.evaluation_rates = std::move(merged.evaluation_rates);
+    out.hits_to_target = !out.failed() && out.greedy_rate >= b.params(first).target_rate ? merged.hits_to_target : -1;
+  }
   return out;
 }
 

@@ -141,6 +141,7 @@ TEST(TrainParallel, CooperativeLanesAreDeterministicAndOneResultPerLearner) {
   p.lanes = 4;
   p.exchange_every = 250;
   p.replace_fraction = 0.5;
+  p.evaluate_every = 1000;
   src.params = [p](int) { return p; };
   const IntegratorFactory f = [] { return std::make_unique<BatchedDopriIntegrator>(); };
   const auto r1 = train_parallel(src, f, opts(1, 64)), r2 = train_parallel(src, f, opts(2, 1)),
@@ -156,8 +157,26 @@ TEST(TrainParallel, CooperativeLanesAreDeterministicAndOneResultPerLearner) {
     EXPECT_FALSE(r1[i].failed()) << r1[i].failure;
     EXPECT_EQ(r1[i].learning_hits, 4 * p.max_hits) << i;  // none converged in 3000 hits: 4 lanes' worth
     differs = differs || r1[i].greedy_rate != r0[i].greedy_rate;
+    EXPECT_EQ(r1[i].evaluation_rates.size(), 2u);  // at hits 1000 and 2000 (3000 ends learning)
+    EXPECT_EQ(r1[i].evaluation_rates, r2[i].evaluation_rates);
   }
   EXPECT_TRUE(differs);
+}
+
+// A learner's evaluations reach its result through train_parallel as train() records them.
+TEST(TrainParallel, EvaluationsAreTheBatchsOwn) {
+  LearnerParams p;
+  p.evaluate_every = 1000;
+  const LearnerSource src = brockett_source(3, p);
+  const auto r = train_parallel(src, [] { return std::make_unique<AnalyticIntegrator>(); }, opts(2, 2));
+  for (int i = 0; i < 3; ++i) {
+    LearnerBatch b({src.problem(i)}, {p}, {src.seed(i)});
+    AnalyticIntegrator integ;
+    train(b, integ);
+    ASSERT_FALSE(b.results[0].evaluation_rates.empty());
+    EXPECT_EQ(r[static_cast<std::size_t>(i)].evaluation_rates, b.results[0].evaluation_rates) << i;
+    EXPECT_EQ(r[static_cast<std::size_t>(i)].hits_to_target, b.results[0].hits_to_target) << i;
+  }
 }
 
 }  // namespace hybridlearn
