@@ -111,8 +111,9 @@ LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
     steps += r.integrator_steps;
     rhs += r.rhs_evals;
   }
+  const std::uint64_t seed = b.results[static_cast<std::size_t>(first)].seed;  // the learner's
   LaneResult out = std::move(b.results[static_cast<std::size_t>(best)]);
-  out.seed = b.results[static_cast<std::size_t>(first)].seed;
+  out.seed = seed;
   out.learning_hits = hits;
   out.explore_hits = explore;
   out.integrator_steps = steps;

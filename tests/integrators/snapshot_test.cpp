@@ -26,6 +26,7 @@ struct Case {
   const char* integrator;
   bool serpent;
   const char* mode;
+  bool together = false;  // the 3 lanes are one group of one problem (LearnerParams::lanes), exchanging
 };
 
 LearnerBatch make_batch(const Case& c, int lanes) {
@@ -37,7 +38,21 @@ LearnerBatch make_batch(const Case& c, int lanes) {
   p.eval_hits = 100;
   p.evaluate_every = 250;  // evaluations and snapshots together
   if (!c.serpent) return testing::brockett_batch(lanes, 4, 32, p);
-  return testing::serpent3_batch(lanes, testing::serpent_params(p), 5);
+  if (!c.together) return testing::serpent3_batch(lanes, testing::serpent_params(p), 5);
+  p.lanes = lanes;
+  p.exchange_every = 60;      // several exchanges, between the evaluations and snapshots
+  p.replace_fraction = 0.34;  // one of the 3 lanes is replaced at each
+  static const auto sys = std::make_shared<const SerpentSystem>(3);
+  SerpentSetup setup;
+  setup.links = 3;
+  setup.controllers = 12;
+  const LearningProblem problem = make_serpent_problem(setup, 5, sys);
+  std::vector<std::uint64_t> seeds;
+  for (int g = 0; g < lanes; ++g) seeds.push_back(derive_seed(5, static_cast<std::uint64_t>(g)));
+  const auto n = static_cast<std::size_t>(lanes);
+  LearnerBatch b(std::vector<LearningProblem>(n, problem), std::vector<LearnerParams>(n, testing::serpent_params(p)), seeds);
+  for (std::size_t l = 0; l < n; ++l) b.group[l] = 0;
+  return b;
 }
 
 void expect_same(const std::vector<LaneResult>& a, const std::vector<LaneResult>& b, const std::string& what) {
@@ -63,6 +78,8 @@ TEST_P(Snapshots, AnySnapshotResumesToTheUninterruptedResult) {
   auto integrator = make_integrator_factory(IntegratorSpec{c.integrator})();
   LearnerBatch plain = make_batch(c, 3);
   train(plain, *integrator);
+  if (c.together)  // the exchanges ran (each restarts the lanes' rates at their time)
+    for (int l = 0; l < 3; ++l) EXPECT_GT(plain.xchg_t0[static_cast<std::size_t>(l)], 0.0) << "lane " << l;
 
   LearnerBatch saving = make_batch(c, 3);
   std::vector<std::string> files;
@@ -123,7 +140,8 @@ INSTANTIATE_TEST_SUITE_P(Integrators, Snapshots,
                          ::testing::Values(Case{"BrockettAnalyticAdaptive", "analytic", false, "adaptive"},
                                            Case{"BrockettDopriValue", "dopri", false, "value"},
                                            Case{"BrockettCvodeValue", "cvode", false, "value"},
-                                           Case{"SerpentDopriSteady", "dopri", true, "steady"}),
+                                           Case{"SerpentDopriSteady", "dopri", true, "steady"},
+                                           Case{"SerpentDopriSteadyTogether", "dopri", true, "steady", true}),
                          [](const auto& info) { return std::string(info.param.name); });
 
 }  // namespace
