@@ -90,6 +90,8 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
   if (!(std::isfinite(setup.offset_min_fraction) && setup.offset_min_fraction > 0.0 &&
         setup.offset_min_fraction <= 1.0))
     throw ValidationError("offset_min_fraction", "must be in (0, 1], got " + std::to_string(setup.offset_min_fraction));
+  if (!(setup.initial_offset_max > 0.0 && setup.initial_offset_max <= std::numbers::pi))
+    throw ValidationError("initial_offset_max", "must be in (0, pi], got " + std::to_string(setup.initial_offset_max));
   const Eigen::VectorXd l = link_values(setup.length, N, "length", false);
   const Eigen::VectorXd m = link_values(setup.mass, N, "mass", false);
   const Eigen::VectorXd c = link_values(setup.drag_coeff, N, "drag_coeff", true);
@@ -103,7 +105,7 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
   p.boundaries = BoundarySet::axis_aligned(system->lower(), system->upper(), setup.offset_min_fraction);
   if (setup.random_offsets)
     for (int i = 0; i < p.boundaries.size(); ++i)
-      p.boundaries.offsets[i] = std::max(p.boundaries.offset_min[i], rng.uniform(0.0, std::numbers::pi));
+      p.boundaries.offsets[i] = std::max(p.boundaries.offset_min[i], rng.uniform(0.0, setup.initial_offset_max));
   p.initial_state = Eigen::VectorXd::Zero(system->n_state());
   p.params.resize(3 * N);
   p.params << l, m, c;
@@ -113,12 +115,21 @@ LearningProblem make_serpent_problem(const SerpentSetup& setup, std::uint64_t se
 // ---- the registry entry -----------------------------------------------------------------------
 
 namespace {
+KeySpec initial_offset_max_key() {
+  KeySpec k = key_real("initial_offset_max", SerpentSetup{}.initial_offset_max,
+                       "with random_offsets: initial offsets uniform in (0, this); pi gives the rows measured before it was a key", 0, std::numbers::pi,
+                       true, false);
+  k.default_text = "pi/2";
+  return k;
+}
+
 SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
   SerpentSetup setup;
   setup.links = k.count("links");
   setup.controllers = k.has("controllers") ? k.count("controllers") : 21 * setup.links;
   setup.offset_min_fraction = k.real("offset_min_fraction");
   setup.random_offsets = k.boolean("random_offsets");
+  setup.initial_offset_max = k.real("initial_offset_max");
   setup.library = parse_serpent_library(k.choice("library"));
   setup.length = Eigen::VectorXd::Constant(setup.links, k.real("length"));
   setup.mass = Eigen::VectorXd::Constant(setup.links, k.real("mass"));
@@ -198,7 +209,9 @@ HYBRIDLEARN_BUILT_IN_SYSTEM(serpent, 2) {
                     "primitive controller library (docs/systems.md, Controller libraries)"),
          key_real("offset_min_fraction", SerpentSetup{}.offset_min_fraction,
                   "boundaries stay at least this fraction of pi from the centre", 0, 1, true, false),
-         key_bool("random_offsets", SerpentSetup{}.random_offsets, "initial offsets uniform in (0, pi); false: at +-pi"),
+         key_bool("random_offsets", SerpentSetup{}.random_offsets,
+                  "initial offsets uniform in (0, initial_offset_max); false: at +-pi"),
+         initial_offset_max_key(),
          key_real("length", 1.0, "link length l_i, every link", 0, std::numeric_limits<double>::infinity(), true),
          key_real("mass", 1.0, "link mass m_i, every link", 0, std::numeric_limits<double>::infinity(), true),
          key_real("drag_coeff", 1.0, "fin constant c_i, every link", 0, std::numeric_limits<double>::infinity())},

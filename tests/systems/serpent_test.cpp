@@ -241,9 +241,28 @@ TEST(Serpent, RandomLibraryIsThePaperDraw) {
       const LearningProblem p = make_serpent_problem(setup_for(N, k), seed, serpent(N));
       EXPECT_EQ(p.controllers.inputs, u) << "N " << N << " seed " << seed;
       for (int i = 0; i < 2 * N; ++i)
-        EXPECT_EQ(p.boundaries.offsets[i], std::max(p.boundaries.offset_min[i], r.uniform(0.0, std::numbers::pi)));
+        EXPECT_EQ(p.boundaries.offsets[i], std::max(p.boundaries.offset_min[i], r.uniform(0.0, std::numbers::pi / 2)));
       EXPECT_EQ(library_controllers(SerpentLibrary::random, N, k, seed), u);
     }
+}
+
+// initial_offset_max sets the initial offsets' range (pi: the draw before it was a key), and
+// leaves the controllers as they are; a value outside (0, pi] is refused by name.
+TEST(Serpent, InitialOffsetMaxScalesTheOffsetsDraw) {
+  SerpentSetup wide = setup_for(15, 315);
+  wide.initial_offset_max = std::numbers::pi;
+  const LearningProblem a = make_serpent_problem(setup_for(15, 315), 9, serpent(15)), b = make_serpent_problem(wide, 9, serpent(15));
+  EXPECT_EQ(a.controllers.inputs, b.controllers.inputs);
+  for (int i = 0; i < 30; ++i) {
+    EXPECT_LE(a.boundaries.offsets[i], std::max(a.boundaries.offset_min[i], std::numbers::pi / 2));
+    if (b.boundaries.offsets[i] > b.boundaries.offset_min[i] && a.boundaries.offsets[i] > a.boundaries.offset_min[i])
+      EXPECT_NEAR(b.boundaries.offsets[i], 2 * a.boundaries.offsets[i], 1e-12) << i;  // the same uniform draws, scaled
+  }
+  for (double bad : {0.0, 3.2, std::nan("")}) {
+    SerpentSetup s = setup_for(15, 315);
+    s.initial_offset_max = bad;
+    EXPECT_EQ(testing::culprit_of([&] { make_serpent_problem(s, 9, serpent(15)); }), "initial_offset_max") << bad;
+  }
 }
 
 // Every library: k rows of N components in [-1, 1], controller 2j inward at face -e_j (u_j > 0)

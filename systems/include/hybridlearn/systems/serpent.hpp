@@ -5,6 +5,7 @@
 // random one by default), with an inward controller at every face. Kinematics, state layout and the drag readings: kernels/serpent.hpp.
 #include <cstdint>
 #include <memory>
+#include <numbers>
 #include <string_view>
 
 #include <Eigen/Dense>
@@ -58,7 +59,11 @@ struct SerpentSetup {
   int controllers = 315;              // k; must be >= 2 N (each joint needs a + and a - controller)
   SerpentLibrary library = SerpentLibrary::random;
   double offset_min_fraction = 0.05;  // boundaries stay at least this fraction of pi from the centre, in (0, 1]
-  bool random_offsets = true;         // initial offsets uniform in (0, pi), raised to the minimum; false: at +-pi
+  // Initial offsets uniform in (0, initial_offset_max), raised to the minimum; false: at +-pi.
+  // pi / 2, not the whole joint range: the default learner ends about 1.6x faster from there
+  // (docs/systems.md, "Initial boundaries"), and the ceiling's best tables use small swings.
+  bool random_offsets = true;
+  double initial_offset_max = std::numbers::pi / 2;
   Eigen::VectorXd length, mass, drag_coeff;  // per link (l_i > 0, m_i > 0, c_i >= 0); empty = all 1
 };
 
