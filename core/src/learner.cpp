@@ -375,7 +375,9 @@ void Learner::observe_rate_window(LearnerBatch& b, const Hit& h, long n) {
 }
 
 // keep_best, at the end of learning: Q and the offsets of the best window come back. A boundary
-// never passes the state (as for a pending step): an offset that would lies at the state instead.
+// never passes the state (as for a pending step): a face whose best offset lies on the state's far
+// side keeps its current offset. (Put at the state instead, the state starts the evaluation on the
+// face, and a controller that leaves through it ends a zero-duration segment: the lane failed.)
 void Learner::restore_best(LearnerBatch& b, int lane) {
   if (!b.params(lane).keep_best || !std::isfinite(b.best_window[static_cast<std::size_t>(lane)])) return;
   const BatchShape& sh = b.shape();
@@ -383,7 +385,8 @@ void Learner::restore_best(LearnerBatch& b, int lane) {
     for (int a = 0; a < sh.k; ++a)
       if (b.is_valid(lane, s, a)) b.set_q(lane, s, a, b.best_q[b.at(s * sh.k + a, lane)]);
   for (int i = 0; i < sh.eta; ++i) {
-    b.offsets[b.at(i, lane)] = std::max(b.best_offsets[b.at(i, lane)], position_along(b, lane, i));
+    const double best = b.best_offsets[b.at(i, lane)];
+    if (best > position_along(b, lane, i)) b.offsets[b.at(i, lane)] = best;
     b.pending_step[b.at(i, lane)] = 0.0;
   }
 }

@@ -94,5 +94,24 @@ TEST(KeepBest, LearnsExactlyAsWithoutItAndEvaluatesTheBestWindowsPolicy) {
   }
 }
 
+// The best offsets come back only where the state stays inside: a face whose best offset lies at
+// or behind the state keeps its own (the state on a face would end a zero-duration segment).
+TEST(KeepBest, ABestOffsetThatWouldPassTheStateIsNotRestored) {
+  LearnerBatch b = serpent_batch(1, params(true));
+  b.best_window[0] = 0.5;
+  const int up = 0, down = 1;  // faces +e_1 and -e_1 (rows 2j, 2j + 1)
+  b.x[b.at(0, 0)] = 0.4;       // joint 1 at 0.4
+  b.offsets[b.at(up, 0)] = 1.0;
+  b.offsets[b.at(down, 0)] = 1.0;
+  b.best_offsets[b.at(up, 0)] = 0.3;    // behind the state: would pass it
+  b.best_offsets[b.at(down, 0)] = 0.7;  // in front (0.4 from -0.7): restored
+  Learner::restore_best(b, 0);
+  EXPECT_EQ(b.offsets[b.at(up, 0)], 1.0);
+  EXPECT_EQ(b.offsets[b.at(down, 0)], 0.7);
+  b.best_offsets[b.at(up, 0)] = 0.4;  // exactly at the state: kept as well
+  Learner::restore_best(b, 0);
+  EXPECT_EQ(b.offsets[b.at(up, 0)], 1.0);
+}
+
 }  // namespace
 }  // namespace hybridlearn

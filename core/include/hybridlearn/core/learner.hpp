@@ -66,6 +66,9 @@ class Learner final : public HitHandler {
     double sigma2 = 0.0;
   };
   Decision decide(LearnerBatch& b, int lane, int s, bool learning);
+  // keep_best at the end of learning: the best window's Q and offsets come back, but no boundary
+  // passes the state (such a face keeps its offset). Exposed for tests.
+  static void restore_best(LearnerBatch& b, int lane);
   // A snapshot is due: lanes pause at their next hit until train() has saved the batch.
   bool pausing() const noexcept { return pausing_; }
   void saved();  // the snapshot is written: the next one is due interval_s from now
@@ -95,7 +98,6 @@ class Learner final : public HitHandler {
   static bool start_tuning_if_due(LearnerBatch& b, const Hit& h, long n);
   static void check_steady(LearnerBatch& b, const Hit& h, long n);
   static void observe_rate_window(LearnerBatch& b, const Hit& h, long n);
-  static void restore_best(LearnerBatch& b, int lane);
   static void start_evaluation(LearnerBatch& b, const Hit& h);
   void trace_hit(const LearnerBatch& b, const Hit& h, long hit_no, const Decision& d, bool evaluating);
   void begin_segment(LearnerBatch& b, int lane, int s, const Decision& d);
