@@ -27,41 +27,82 @@ void check_search_options(const SearchOptions& o) {
   need(o.chunk_lanes >= 1, "chunk_lanes", "must be at least 1");
 }
 
-const std::vector<KeySpec>& search_key_specs() {
-  static const std::vector<KeySpec> keys = [] {
-    const SearchOptions d;
+namespace {
+
+// A search key: its spec, and how it reads and writes its SearchOptions member.
+struct SearchKey {
+  KeySpec spec;
+  void (*set)(SearchOptions&, const KeyValue&);
+  KeyValue (*get)(const SearchOptions&);
+};
+
+template <auto M>
+SearchKey integer_key(KeySpec spec) {
+  return {std::move(spec), [](SearchOptions& o, const KeyValue& v) { o.*M = static_cast<std::remove_reference_t<decltype(o.*M)>>(as_integer(v)); },
+          [](const SearchOptions& o) { return KeyValue{static_cast<std::int64_t>(o.*M)}; }};
+}
+template <auto M>
+SearchKey real_key(KeySpec spec) {
+  return {std::move(spec), [](SearchOptions& o, const KeyValue& v) { o.*M = as_real(v); },
+          [](const SearchOptions& o) { return KeyValue{o.*M}; }};
+}
+template <auto M>
+SearchKey bool_key(KeySpec spec) {
+  return {std::move(spec), [](SearchOptions& o, const KeyValue& v) { o.*M = as_bool(v); },
+          [](const SearchOptions& o) { return KeyValue{o.*M}; }};
+}
+
+const std::vector<SearchKey>& search_keys() {
+  using O = SearchOptions;
+  static const std::vector<SearchKey> keys = [] {
+    const O d;
     const double inf = std::numeric_limits<double>::infinity();
-    return std::vector<KeySpec>{
-        key_bool("ceiling", false, "search each learner's ceiling too (the columns ceiling, pct_ceiling; sweeps only)"),
-        key_integer("population", d.population, "candidates per generation (lanes)", 2, 1 << 20),
-        key_integer("generations", d.generations, "generations of the cross-entropy method", 1, 1 << 20),
-        key_real("elite_fraction", d.elite_fraction, "fraction of a generation the distributions move towards", 0, 1, true),
-        key_real("smoothing", d.smoothing, "weight of the elite in each new distribution", 0, 1, true),
-        key_integer("final_eval_hits", d.final_eval_hits, "hits the finalists are measured over again", 1, inf),
-        key_integer("finalists", d.finalists, "best candidates of all generations measured again", 1, 1 << 20),
-        key_bool("search_offsets", d.search_offsets,
-                 "search the boundary offsets too (false: they stay at their initial offsets)")};
+    return std::vector<SearchKey>{
+        bool_key<&O::ceiling>(key_bool("ceiling", d.ceiling,
+                                       "search each learner's ceiling too (the columns ceiling, pct_ceiling; sweeps only)")),
+        integer_key<&O::population>(key_integer("population", d.population, "candidates per generation (lanes)", 2, 1 << 20)),
+        integer_key<&O::generations>(key_integer("generations", d.generations, "generations of the cross-entropy method", 1, 1 << 20)),
+        real_key<&O::elite_fraction>(key_real("elite_fraction", d.elite_fraction,
+                                              "fraction of a generation the distributions move towards", 0, 1, true)),
+        real_key<&O::smoothing>(key_real("smoothing", d.smoothing, "weight of the elite in each new distribution", 0, 1, true)),
+        integer_key<&O::final_eval_hits>(key_integer("final_eval_hits", d.final_eval_hits,
+                                                     "hits the finalists are measured over again", 1, inf)),
+        integer_key<&O::finalists>(key_integer("finalists", d.finalists, "best candidates of all generations measured again", 1,
+                                               1 << 20)),
+        bool_key<&O::search_offsets>(key_bool("search_offsets", d.search_offsets,
+                                              "search the boundary offsets too (false: they stay at their initial offsets)"))};
   }();
   return keys;
 }
 
-SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys, bool* ceiling) {
+}  // namespace
+
+const std::vector<KeySpec>& search_key_specs() {
+  static const std::vector<KeySpec> specs = [] {
+    std::vector<KeySpec> v;
+    for (const SearchKey& k : search_keys()) v.push_back(k.spec);
+    return v;
+  }();
+  return specs;
+}
+
+SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys) {
   SearchOptions o;
   for (const auto& [name, v] : keys) {
-    const KeySpec* spec = find_key(search_key_specs(), name);
-    if (!spec) throw ValidationError(name, "not a search key (expected one of " + key_names(search_key_specs()) + ")");
-    check_value(*spec, v);
-    if (name == "ceiling" && ceiling) *ceiling = as_bool(v);
-    if (name == "population") o.population = static_cast<int>(as_integer(v));
-    if (name == "generations") o.generations = static_cast<int>(as_integer(v));
-    if (name == "elite_fraction") o.elite_fraction = as_real(v);
-    if (name == "smoothing") o.smoothing = as_real(v);
-    if (name == "final_eval_hits") o.final_eval_hits = as_integer(v);
-    if (name == "finalists") o.finalists = static_cast<int>(as_integer(v));
-    if (name == "search_offsets") o.search_offsets = as_bool(v);
+    const auto k = std::find_if(search_keys().begin(), search_keys().end(), [&](const SearchKey& s) { return s.spec.name == name; });
+    if (k == search_keys().end())
+      throw ValidationError(name, "not a search key (expected one of " + key_names(search_key_specs()) + ")");
+    check_value(k->spec, v);
+    k->set(o, v);
   }
   check_search_options(o);
   return o;
+}
+
+std::vector<std::pair<std::string, KeyValue>> search_key_values(const SearchOptions& o) {
+  std::vector<std::pair<std::string, KeyValue>> v;
+  for (const SearchKey& k : search_keys()) v.emplace_back(k.spec.name, k.get(o));
+  return v;
 }
 
 namespace {

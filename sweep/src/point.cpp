@@ -93,11 +93,30 @@ IntegratorSpec integrator_of(const Settings& s, const SystemBuild& b) {
   });
 }
 
-SearchOptions search_of(const Settings& s, bool& ceiling) {
+SearchOptions search_of(const Settings& s) {
   return in_section("search", search_key_specs(), [&] {
     const auto given = section_values(s, "search", false);
-    return search_options_of({given.begin(), given.end()}, &ceiling);
+    return search_options_of({given.begin(), given.end()});
   });
+}
+
+Settings resolved_settings(const SystemDescriptor& d, const Settings& given, const SweepPoint& pt) {
+  Settings r;
+  auto put = [&r](const std::string& path, KeyValue v) { r[path] = Setting{std::move(v), 0}; };
+  put("system.name", d.name);
+  for (const KeySpec& k : d.keys) {
+    const std::string path = "system." + k.name;
+    if (const Setting* g = find_setting(given, path)) r[path] = *g;
+    else if (k.default_value) put(path, *k.default_value);  // a derived default follows the keys above
+  }
+  put("learner.mode", pt.mode);
+  for (const LearnerKey& k : learner_keys())
+    if (k.get) put("learner." + k.spec.name, k.get(pt.params));
+  put("integrator.name", pt.integrator.name);
+  put("integrator.rtol", pt.integrator.rtol);
+  put("integrator.atol", pt.integrator.atol);
+  for (auto& [name, v] : search_key_values(pt.search)) put("search." + name, v);
+  return r;
 }
 
 }  // namespace
@@ -116,7 +135,7 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   pt.mode = b.default_mode;
   pt.params = learner_params_of(s, b.learner_defaults, pt.mode);
   pt.integrator = integrator_of(s, b);
-  pt.search = search_of(s, pt.ceiling);
+  pt.search = search_of(s);
   // Build the first trial's problem now: a bad set-up fails here, naming its key, not in a worker.
   const LearningProblem first = in_section("system", d.keys, [&] { return b.make_problem(probe_seed); });
   in_section("system", d.keys, [&] { return validate_problem(first); });
@@ -126,6 +145,7 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   pt.shape_key = b.shape_key;
   pt.summary = b.summary;
   pt.rate_display = b.rate_display;
+  pt.resolved = resolved_settings(d, s, pt);
   pt.settings = std::move(s);
   return pt;
 }
@@ -134,7 +154,7 @@ void finish_sweep_config(SweepConfig& c) {
   nlohmann::json points = nlohmann::json::array();
   for (const SweepPoint& pt : c.points) {
     nlohmann::json jp = nlohmann::json::object();
-    for (const auto& [path, set] : pt.settings) jp[path] = to_string(set.value);
+    for (const auto& [path, set] : pt.resolved) jp[path] = to_string(set.value);
     points.push_back(std::move(jp));
   }
   nlohmann::json j;

@@ -94,7 +94,7 @@ std::map<int, double> search_ceilings(const SweepConfig& c, const std::vector<in
   std::map<int, double> out;
   for (int i : idx) {
     const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
-    if (!p.ceiling) continue;
+    if (!p.search.ceiling) continue;
     if (o.cancel && o.cancel->load()) break;
     SearchOptions s = p.search;
     s.threads = o.threads;

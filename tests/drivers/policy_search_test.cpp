@@ -121,13 +121,13 @@ TEST(PolicySearch, KeysSetTheirOptionsAndNameThemselves) {
   EXPECT_EQ(d.generations, o0.generations);
   EXPECT_EQ(d.final_eval_hits, o0.final_eval_hits);
   EXPECT_EQ(d.search_offsets, o0.search_offsets);
-  bool ceiling = false;
-  const SearchOptions o = search_options_of({{"ceiling", true}, {"population", std::int64_t{12}},
-                                             {"generations", std::int64_t{3}}, {"elite_fraction", 0.25},
-                                             {"smoothing", 0.5}, {"final_eval_hits", std::int64_t{99}},
-                                             {"finalists", std::int64_t{2}}, {"search_offsets", false}},
-                                            &ceiling);
-  EXPECT_TRUE(ceiling);
+  const std::vector<std::pair<std::string, KeyValue>> given{
+      {"ceiling", true},         {"population", std::int64_t{12}},     {"generations", std::int64_t{3}},
+      {"elite_fraction", 0.25},  {"smoothing", 0.5},                   {"final_eval_hits", std::int64_t{99}},
+      {"finalists", std::int64_t{2}}, {"search_offsets", false}};
+  const SearchOptions o = search_options_of(given);
+  EXPECT_EQ(search_key_values(o), given);  // every key, read back as it was written
+  EXPECT_TRUE(o.ceiling);
   EXPECT_EQ(o.population, 12);
   EXPECT_EQ(o.generations, 3);
   EXPECT_EQ(o.elite_fraction, 0.25);
@@ -135,7 +135,6 @@ TEST(PolicySearch, KeysSetTheirOptionsAndNameThemselves) {
   EXPECT_EQ(o.final_eval_hits, 99);
   EXPECT_EQ(o.finalists, 2);
   EXPECT_FALSE(o.search_offsets);
-  EXPECT_EQ(search_key_specs().size(), 8u);  // a new option needs its key (and a line above)
   EXPECT_EQ(testing::culprit_of([] { search_options_of({{"population", std::int64_t{1}}}); }), "population");
   EXPECT_EQ(testing::culprit_of([] { search_options_of({{"smoothing", 0.0}}); }), "smoothing");
   EXPECT_EQ(testing::culprit_of([] { search_options_of({{"generatons", std::int64_t{2}}}); }), "generatons");

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 
 #include "hybridlearn/base/rng.hpp"
@@ -88,6 +90,25 @@ TEST(SweepConfig, HashIgnoresBatchAndOutputButNotParameters) {
   EXPECT_EQ(c1.config_hash, c3.config_hash);
   EXPECT_NE(c1.config_hash, c4.config_hash);
   EXPECT_EQ(c1.config_hash.size(), 16u);
+}
+
+// The hash covers every resolved value, not only the keys written: a default stated explicitly
+// hashes as the default left out (so does a system default), and the canonical configuration
+// names keys the file never wrote, so a build whose defaults differ refuses to resume the sweep.
+TEST(SweepConfig, HashCoversTheResolvedValuesNotTheWrittenKeys) {
+  const std::string a = std::string(kBase);
+  const SweepConfig c1 = parse_sweep_config_text(a, "a.toml");
+  const SweepConfig c2 = parse_sweep_config_text(a + "alpha = 0.75\n[search]\npopulation = 256\n", "b.toml");
+  EXPECT_EQ(c1.config_hash, c2.config_hash);
+  const nlohmann::json j = nlohmann::json::parse(c1.canonical_json);
+  for (const char* path : {"learner.alpha", "learner.sigma_inf2", "integrator.name", "search.population"})
+    EXPECT_TRUE(j.at("points").at(0).contains(path)) << path;
+  const std::string serpent = "[system]\nname = \"serpent\"\nlinks = 3\n";
+  const SweepConfig s1 = parse_sweep_config_text(serpent, "s1.toml");
+  const SweepConfig s2 = parse_sweep_config_text(serpent + "initial_offset_max = 1.5707963267948966\n", "s2.toml");
+  const SweepConfig s3 = parse_sweep_config_text(serpent + "initial_offset_max = 3.0\n", "s3.toml");
+  EXPECT_EQ(s1.config_hash, s2.config_hash);
+  EXPECT_NE(s1.config_hash, s3.config_hash);
 }
 
 struct BadConfig {

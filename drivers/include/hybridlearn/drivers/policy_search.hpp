@@ -23,6 +23,7 @@
 namespace hybridlearn {
 
 struct SearchOptions {
+  bool ceiling = false;          // sweeps: search each learner's ceiling too (results' ceiling, pct_ceiling)
   int population = 256;
   int generations = 25;
   double elite_fraction = 0.1;
@@ -55,12 +56,12 @@ struct SearchResult {
 void check_search_options(const SearchOptions& options);
 
 // The search's keys, once: a sweep's [search] table, `hybridlearn search`'s flags and the docs'
-// key table. `ceiling` (sweeps only) asks for a search per learner (results' ceiling, pct_ceiling);
-// the others are SearchOptions' members of the same name (search_offsets: its search_offsets).
+// key table; each is the SearchOptions member of its name (`ceiling`: sweeps only).
 const std::vector<KeySpec>& search_key_specs();
 // Defaults with the given keys applied, each checked (ValidationError names the key).
-// `ceiling`, if given, is returned through *ceiling.
-SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys, bool* ceiling = nullptr);
+SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys);
+// Every key's value in `o` (the options a sweep's configuration hash covers).
+std::vector<std::pair<std::string, KeyValue>> search_key_values(const SearchOptions& o);
 
 SearchResult search_policy(const LearningProblem& problem, const LearnerParams& params,
                            const IntegratorFactory& make_integrator, const SearchOptions& options, std::uint64_t seed);

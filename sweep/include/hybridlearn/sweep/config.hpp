@@ -54,14 +54,17 @@ using Settings = std::map<std::string, Setting>;
 // One grid point, resolved: everything needed to build its learners.
 struct SweepPoint {
   Settings settings;                         // base keys with the point's grid values applied
+  // Every key that decides the point's results, given or default (the system's keys with a fixed
+  // default, every learner and search key, the integrator's): what the configuration hash covers,
+  // so a sweep resumed by a build whose defaults differ is refused, not silently mixed.
+  Settings resolved;
   std::vector<std::string> coords;           // values of SweepConfig::coord_names at this point
   std::shared_ptr<const HybridSystem> system;
   std::function<LearningProblem(std::uint64_t seed)> make_problem;  // thread-safe
   LearnerParams params;
   std::string mode;  // the learner mode they were made with (given, or the system's default_mode)
   IntegratorSpec integrator;
-  SearchOptions search;        // the [search] keys (threads: the run's)
-  bool ceiling = false;        // search.ceiling: each learner's ceiling is searched too
+  SearchOptions search;        // the [search] keys (search.ceiling: each learner's ceiling too; threads: the run's)
   std::string shape_key;  // learners of points with equal keys may share a batch
   std::string summary;    // the system's shape in words ("eta=4 k=32")
   RateDisplay rate_display;  // how train prints a rate (SystemBuild::rate_display)
