@@ -170,17 +170,19 @@ def test_ctrl_c_stops_train_and_keeps_the_finished_learners():
 
 
 def test_ctrl_c_in_a_sweep_snapshots_and_resume_finishes_it(tmp_path):
-    cfg = {"name": "py-int", "seed": 4, "trials": 64, "batch": 2, "system": {"name": "serpent", "links": 3, "controllers": 12},
+    # 128 learners take about 2 s on one thread (64 took 1.07 s once the serpent's initial offsets
+    # moved to (0, pi/2), so an interrupt after 1 s came too late): the interrupt lands mid-sweep.
+    cfg = {"name": "py-int", "seed": 4, "trials": 128, "batch": 2, "system": {"name": "serpent", "links": 3, "controllers": 12},
            "learner": {"max_hits": 3000}, "output": {"wall_time": False}}
-    timer = interrupt_after(1.0)
+    timer = interrupt_after(0.5)
     with pytest.raises(hl.Interrupted) as info:
         hl.sweep(cfg, out=tmp_path / "a", threads=1)
     timer.join()
-    assert info.value.out == str(tmp_path / "a") and len(info.value.results) < 64
+    assert info.value.out == str(tmp_path / "a") and len(info.value.results) < 128
     resumed = hl.sweep(cfg, out=tmp_path / "a", resume=True, threads=2)
     fresh = hl.sweep(cfg, out=tmp_path / "b", threads=2)
     assert (tmp_path / "a" / "results.csv").read_bytes() == (tmp_path / "b" / "results.csv").read_bytes()
-    assert len(resumed) == len(fresh) == 64
+    assert len(resumed) == len(fresh) == 128
 
 
 def test_trace_equals_the_clis_trace_file(tmp_path):
