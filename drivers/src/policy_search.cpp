@@ -88,7 +88,9 @@ const std::vector<KeySpec>& search_key_specs() {
 
 SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValue>>& keys) {
   SearchOptions o;
-  for (const auto& [name, v] : keys) {
+  for (const auto& given : keys) {
+    const std::string& name = given.first;  // (clang before 16 cannot capture a structured binding)
+    const KeyValue& v = given.second;
     const auto k = std::find_if(search_keys().begin(), search_keys().end(), [&](const SearchKey& s) { return s.spec.name == name; });
     if (k == search_keys().end())
       throw ValidationError(name, "not a search key (expected one of " + key_names(search_key_specs()) + ")");
