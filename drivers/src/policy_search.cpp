@@ -4,6 +4,7 @@
 #include <atomic>
 #include <cmath>
 #include <numbers>
+#include <type_traits>
 
 #include "hybridlearn/core/batch.hpp"
 #include "hybridlearn/base/error.hpp"
@@ -12,20 +13,6 @@
 #include "hybridlearn/base/rng.hpp"
 
 namespace hybridlearn {
-
-void check_search_options(const SearchOptions& o) {
-  auto need = [](bool ok, const char* name, const char* rule) {
-    if (!ok) throw ValidationError(name, rule);
-  };
-  need(o.population >= 2, "population", "must be at least 2");
-  need(o.generations >= 1, "generations", "must be at least 1");
-  need(o.elite_fraction > 0.0 && o.elite_fraction <= 1.0, "elite_fraction", "must be in (0, 1]");
-  need(o.smoothing > 0.0 && o.smoothing <= 1.0, "smoothing", "must be in (0, 1]");
-  need(o.final_eval_hits >= 1, "final_eval_hits", "must be at least 1");
-  need(o.finalists >= 1, "finalists", "must be at least 1");
-  need(o.threads >= 0, "threads", "must be >= 0 (0 = all hardware threads)");
-  need(o.chunk_lanes >= 1, "chunk_lanes", "must be at least 1");
-}
 
 namespace {
 
@@ -99,6 +86,13 @@ SearchOptions search_options_of(const std::vector<std::pair<std::string, KeyValu
   }
   check_search_options(o);
   return o;
+}
+
+// The keys' ranges are the options' (one declaration); threads and chunk_lanes are not keys.
+void check_search_options(const SearchOptions& o) {
+  for (const SearchKey& k : search_keys()) check_value(k.spec, k.get(o));
+  if (o.threads < 0) throw ValidationError("threads", "must be >= 0 (0 = all hardware threads)");
+  if (o.chunk_lanes < 1) throw ValidationError("chunk_lanes", "must be at least 1");
 }
 
 std::vector<std::pair<std::string, KeyValue>> search_key_values(const SearchOptions& o) {
