@@ -303,6 +303,12 @@ void Learner::apply_pending_steps(LearnerBatch& b, int lane, int hit_face) {
 }
 
 // Boundary ascent (Section III-B) on the boundary just hit, from the rates at the crossing.
+double settled_step_size(const LearnerParams& p, long hits, long steady_at) {
+  if (p.settle_hits <= 0 || steady_at < 0) return p.c;
+  const double tau = static_cast<double>(p.settle_hits);
+  return p.c * tau / (tau + static_cast<double>(std::max(0L, hits - steady_at)));
+}
+
 void Learner::boundary_ascent(LearnerBatch& b, int lane, const double* rate, std::size_t rs) {
   const LearnerParams& P = b.params(lane);
   const int i = b.hit[static_cast<std::size_t>(lane)], nI = b.shape().n_internal;
@@ -318,7 +324,8 @@ void Learner::boundary_ascent(LearnerBatch& b, int lane, const double* rate, std
   // Had boundary i stood dp further out, the segment would have flown dp / gdot longer and
   // gathered R * dp / gdot more reward: dR. (First order in dp; exact for Brockett.)
   const double dR = rate[static_cast<std::size_t>(b.system().reward_row()) * rs] * dp / gdot;
-  double step = P.step == BoundaryStep::literal ? P.c * dR / dp : P.c * dR * sign;
+  const double c = settled_step_size(P, b.hits[static_cast<std::size_t>(lane)], b.steady_at[static_cast<std::size_t>(lane)]);
+  double step = P.step == BoundaryStep::literal ? c * dR / dp : c * dR * sign;
   // The local step trusts the finite difference only within the probe: |step| <= |dp|.
   if (P.step == BoundaryStep::local) step = std::clamp(step, -P.delta_p, P.delta_p);
   double& h = b.offsets[b.at(i, lane)];

@@ -56,6 +56,7 @@ const std::vector<Mode>& modes() {
          p.sigma_th2 = 0.1 * 0.1;
          p.max_state_explorations = 300;
          p.keep_best = true;
+         p.settle_hits = 5000;
        }},
   };
   return list;
@@ -189,6 +190,8 @@ std::vector<LearnerKey> make_learner_keys() {
                                    "the final evaluation flies the policy of the best rate window, not the last one")),
       real_key<&P::gamma>(spec("gamma", 0, 1, false, true, "0.25", "discount gamma of (10)")),
       real_key<&P::c>(spec("c", 0, kInf, false, false, "0.1 (scooter: 10)", "boundary step size c")),
+      integer_key<&P::settle_hits>(spec("settle_hits", 0, kInf, false, false, "0 (steady: 5000)",
+                                        "once steady, the boundary step is c tau / (tau + hits since steady); 0: always c")),
       real_key<&P::delta_p>(spec("delta_p", 0, kInf, true, false, "0.02", "boundary probe size, the magnitude of dp")),
       integer_key<&P::sigma_n2>(spec("sigma_n2", 2, 64, false, false, "3", "variance window sigma_n^2 (updates)")),
       real_key<&P::sigma_th2>(spec("sigma_th2", 0, kInf, true, false, "6.25e-4 (oriented, adaptive: 2.5e-3; scooter: x 1e-4)",

@@ -301,6 +301,36 @@ TEST(Learner, LocalStepIsBoundedByTheProbe) {
   EXPECT_NEAR(b.offsets[b.at(0, 0)], 0.52, 1e-15);
 }
 
+// settle_hits: once steady, the step size is c * tau / (tau + hits since steady_at).
+TEST(Learner, SettledStepSizeShrinksOnceSteady) {
+  LearnerParams p;
+  p.c = 0.1;
+  EXPECT_EQ(settled_step_size(p, 5000, 1000), 0.1);  // settle_hits = 0: always c
+  p.settle_hits = 400;
+  EXPECT_EQ(settled_step_size(p, 5000, -1), 0.1);            // not steady yet
+  EXPECT_NEAR(settled_step_size(p, 1400, 1000), 0.05, 1e-17);  // 400 hits on: half
+  EXPECT_NEAR(settled_step_size(p, 2200, 1000), 0.025, 1e-17);
+}
+
+// The same outward local step as LocalStepIsBoundedByTheProbe, unclamped, once the lane has been
+// steady for settle_hits hits: half as far.
+TEST(Learner, BoundaryStepOfASteadyLaneIsSettled) {
+  for (long settle : {0L, 300L}) {
+    LearnerParams p;
+    p.settle_hits = settle;
+    LearnerBatch b = one_lane(testing::square_problem(0.5), p);
+    b.hits[0] = 1300;
+    b.steady_at[0] = 1000;
+    // +x at (0.5, -0.4): R = 0.4, d g/dt = 1, so c dR sign(dp) = 0.1 * 0.4 * 0.02.
+    place_hit(b, 3, 0, 0, {0.5, -0.4}, 0.0, 1.0, 0.0, 0.4);
+    Learner L;
+    const int lane = 0;
+    L.on_hits(b, std::span<const int>(&lane, 1));
+    const double full = 0.1 * 0.4 * 0.02;
+    EXPECT_NEAR(b.offsets[b.at(0, 0)], 0.5 + (settle == 0 ? full : full / 2), 1e-15) << settle;
+  }
+}
+
 // A crafted Zeno trap: near the top-right corner, the greedy table sends the state up-left from
 // the right face and down-right from the top face, so segments shrink geometrically towards the
 // corner. The corner rule must break it: the run finishes, time keeps advancing.

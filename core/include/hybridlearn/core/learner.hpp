@@ -124,6 +124,10 @@ struct SteadyWindow {
   long steady_at = -1;
 };
 // At learning hit n (time t, accumulator r, explore_hits so far): updates w, returns w.steady_at.
+// The boundary step size c at learning hit `hits` of a lane steady since `steady_at` (-1: not yet):
+// c, or c * settle_hits / (settle_hits + hits - steady_at) once steady with settle_hits > 0.
+double settled_step_size(const LearnerParams& p, long hits, long steady_at);
+
 long observe_steady(SteadyWindow& w, long n, double t, double r, long explore_hits, long window);
 
 // Do the lane's last `count` (beta, xi) codes, up to hit number `last`, repeat with period p?

@@ -63,6 +63,10 @@ struct LearnerParams {
   double replace_fraction = 0.25;
   double gamma = 0.25;            // discount of (10)
   double c = 0.1;                 // boundary step size
+  // Beyond the paper: once the lane is steady, the boundary step is c * settle_hits /
+  // (settle_hits + hits since steady_at), so the boundaries settle on the gait found instead of
+  // drifting off it (docs/algorithm.md, "Settling"). 0: the step stays c.
+  long settle_hits = 0;
   double delta_p = 0.02;          // boundary probe size |dp| (the paper leaves it open)
   int sigma_n2 = 3;               // window length sigma_n^2 (an integer count of updates)
   double sigma_th2 = 0.025 * 0.025;  // exploitation threshold sigma_th^2
