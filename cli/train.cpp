@@ -184,6 +184,11 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
 
 int run_train(const TrainOptions& o) {
   const SweepConfig c = train_config(o);
+  try {
+    check_learnable(c);
+  } catch (const ValidationError& e) {
+    rethrow_as_flag(e);
+  }
   const SweepPoint& pt = c.points[0];
   if (!o.evaluations.empty() && pt.params.evaluate_every <= 0)
     throw ValidationError("--evaluations", "needs --evaluate-every > 0");

@@ -247,6 +247,8 @@ class Parser {
         for (const auto& [path, set] : pick) s[path] = set;
       }
       SweepPoint pt = resolve(std::move(s), c.seed_of(0));
+      if (!pt.not_learnable_key.empty())
+        fail(line_in(pt.settings, pt.not_learnable_key), pt.not_learnable_key, pt.not_learnable_why);
       for (const std::string& name : c.coord_names) {
         auto it = pt.settings.find(name);
         pt.coords.push_back(it == pt.settings.end() ? std::string() : to_string(it->second.value));

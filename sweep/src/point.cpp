@@ -145,9 +145,16 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   pt.shape_key = b.shape_key;
   pt.summary = b.summary;
   pt.rate_display = b.rate_display;
+  if (!b.not_learnable_key.empty()) pt.not_learnable_key = "system." + b.not_learnable_key;
+  pt.not_learnable_why = b.not_learnable_why;
   pt.resolved = resolved_settings(d, s, pt);
   pt.settings = std::move(s);
   return pt;
+}
+
+void check_learnable(const SweepConfig& c) {
+  for (const SweepPoint& pt : c.points)
+    if (!pt.not_learnable_key.empty()) throw ValidationError(pt.not_learnable_key, pt.not_learnable_why);
 }
 
 void finish_sweep_config(SweepConfig& c) {

@@ -145,6 +145,7 @@ std::string trace_path_of(const SweepConfig& c, const RunOptions& o, int learner
 }
 
 void run_learners(const SweepConfig& c, const std::vector<int>& learners, const RunOptions& o, const RowCallback& on_row) {
+  check_learnable(c);
   // One train_parallel call per integrator (a worker's integrator serves one kind); within it,
   // learners of different shapes never share a batch.
   std::vector<std::string> integ_keys, shape_keys;

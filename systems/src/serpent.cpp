@@ -149,6 +149,14 @@ SystemBuild build_serpent(const SystemKeys& k, SystemCache& cache) {
   b.learner_defaults = serpent_learner_params;
   b.default_integrator = "dopri";
   b.default_mode = "steady";  // the best learner measured on it (docs/reproduction.md, "The serpent")
+  if (setup.library == SerpentLibrary::wave) {
+    b.not_learnable_key = "library";
+    b.not_learnable_why =
+        "'wave' cannot be learned: every wave controller moves all joints at once, so where several joints are near "
+        "their boundaries no controller of the library is inward at all of them, and the learner falls into a Zeno "
+        "trap (a zero-duration segment; 3 of 4 learners within 4e4 hits, docs/systems.md). search and simulate still "
+        "take it";
+  }
   return b;
 }
 }  // namespace

@@ -70,6 +70,7 @@ serpent_k_too_small|--controllers: k must be at least 2 N = 10|train --system se
 serpent_no_links|--links|train --system serpent --links 0
 serpent_drag|--drag: unknown value 'wet' (expected componentwise, isotropic, prose, literal)|train --system serpent --links 3 --drag wet
 serpent_library|--library: unknown value 'foo' (expected random, pairs, wave, sparse)|train --system serpent --links 3 --library foo
+serpent_wave|--library: 'wave' cannot be learned|train --system serpent --links 3 --library wave
 serpent_pairs_one_link|--library: pairs needs at least 2 links|train --system serpent --links 1 --library pairs
 analytic_on_serpent|--integrator: the analytic integrator needs a closed-form flow|train --system serpent --links 3 --integrator analytic
 unknown_integrator|--integrator: unknown value 'euler' (expected analytic, dopri, cvode)|train --integrator euler

@@ -8,7 +8,9 @@
 
 #include <string>
 
+#include "hybridlearn/base/error.hpp"
 #include "hybridlearn/base/rng.hpp"
+#include "hybridlearn/sweep/runner.hpp"
 
 namespace hybridlearn {
 namespace {
@@ -168,6 +170,8 @@ INSTANTIATE_TEST_SUITE_P(
                   "bad.toml:4: system.drag: unknown value 'wet' (expected componentwise, isotropic, prose, literal)"},
         BadConfig{"serpent unknown library", "[system]\nname = \"serpent\"\nlinks = 3\nlibrary = \"foo\"\n",
                   "bad.toml:4: system.library: unknown value 'foo' (expected random, pairs, wave, sparse)"},
+        BadConfig{"serpent wave is refused", "[system]\nname = \"serpent\"\nlinks = 3\nlibrary = \"wave\"\n",
+                  "bad.toml:4: system.library: 'wave' cannot be learned: every wave controller moves all joints at once"},
         BadConfig{"analytic on serpent", "[system]\nname = \"serpent\"\nlinks = 3\n[integrator]\nname = \"analytic\"\n",
                   "bad.toml:5: integrator.name: the analytic integrator needs a closed-form flow; system 'serpent' has none"},
         BadConfig{"unknown integrator", B + "[integrator]\nname = \"euler\"\n", "bad.toml:9: integrator.name: unknown value 'euler' (expected analytic, dopri, cvode)"},
@@ -211,4 +215,30 @@ TEST(SweepConfig, MissingFileIsNamed) {
 }
 
 }  // namespace
+}  // namespace hybridlearn
+
+namespace hybridlearn {
+
+// A build learners cannot run on (the serpent's wave library) still resolves, so that search can
+// take it; train, sweeps and run_learners refuse it by its key before any learner starts.
+TEST(SweepConfig, WaveResolvesForSearchButLearnersRefuseIt) {
+  Settings s;
+  s["system.name"] = Setting{std::string("serpent"), 0};
+  s["system.links"] = Setting{std::int64_t{3}, 0};
+  s["system.library"] = Setting{std::string("wave"), 0};
+  const SweepConfig c = single_point_sweep(s, 1, 1, SeedScheme::train, 8);
+  ASSERT_EQ(c.points.size(), 1u);
+  EXPECT_EQ(c.points[0].not_learnable_key, "system.library");
+  EXPECT_NE(c.points[0].make_problem(1).controllers.inputs.size(), 0);
+  try {
+    run_learners(c, {0}, RunOptions{}, [](int, const std::string&, const LaneResult&) { FAIL() << "a learner ran"; });
+    FAIL() << "run_learners took a wave serpent";
+  } catch (const ValidationError& e) {
+    EXPECT_EQ(e.culprit(), "system.library");
+    EXPECT_NE(e.reason().find("Zeno trap"), std::string::npos) << e.reason();
+  }
+  s["system.library"] = Setting{std::string("random"), 0};
+  EXPECT_NO_THROW(check_learnable(single_point_sweep(s, 1, 1, SeedScheme::train, 8)));
+}
+
 }  // namespace hybridlearn

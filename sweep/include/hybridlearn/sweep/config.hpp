@@ -68,7 +68,9 @@ struct SweepPoint {
   std::string shape_key;  // learners of points with equal keys may share a batch
   std::string summary;    // the system's shape in words ("eta=4 k=32")
   RateDisplay rate_display;  // how train prints a rate (SystemBuild::rate_display)
+  std::string not_learnable_key, not_learnable_why;  // SystemBuild's, the key as a path ("system.library")
 };
+
 
 enum class SeedScheme : std::uint8_t {
   per_trial,    // seed = derive_seed(seed, trial): every grid point sees the same trials (paired comparisons)
@@ -130,6 +132,10 @@ SweepConfig single_point_sweep(Settings settings, std::uint64_t seed, int trials
 
 // Fills canonical_json and config_hash from the resolved points (every sweep, parsed or built).
 void finish_sweep_config(SweepConfig& c);
+
+// Throws ValidationError(point.not_learnable_key, why) for the first point whose system learners
+// cannot run on: what train, sweeps and run_learners call before any learner starts (a search does not).
+void check_learnable(const SweepConfig& c);
 
 // Parses and fully validates (every point's problem is built once for its first trial).
 SweepConfig parse_sweep_config(const std::string& path, const SweepLimits& limits = {});

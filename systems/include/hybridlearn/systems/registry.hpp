@@ -58,6 +58,9 @@ struct SystemBuild {
   std::string default_integrator = "dopri";
   std::string default_mode = "value";  // the learner mode when none is given (the serpent's: steady)
   RateDisplay rate_display{};
+  // Set when learners cannot run on this build (a policy search or a replay still can): the key
+  // to blame ("library") and why. train and sweeps refuse it by that name.
+  std::string not_learnable_key, not_learnable_why;
 };
 
 // A replay's list keys (the serpent's per-link length, mass, coeff): one value means every link.
