@@ -13,13 +13,13 @@ namespace hybridlearn {
 namespace {
 
 // Population variance of the W values of a ring (the order of the ring does not matter).
-double ring_variance(const AlignedVector<double>& buf, const LearnerBatch& b, int row0, int W, int lane) {
+double ring_variance(const double* first, std::size_t step, int W) {
   double mean = 0.0;
-  for (int w = 0; w < W; ++w) mean += buf[b.at(row0 + w, lane)];
+  for (int w = 0; w < W; ++w) mean += first[static_cast<std::size_t>(w) * step];
   mean /= W;
   double v = 0.0;
   for (int w = 0; w < W; ++w) {
-    const double d = buf[b.at(row0 + w, lane)] - mean;
+    const double d = first[static_cast<std::size_t>(w) * step] - mean;
     v += d * d;
   }
   return v / W;
@@ -83,7 +83,7 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
   system_ = problems.front().system;
   if (!system_) throw LearnerError(0, "", "has no system");
   lanes_ = static_cast<int>(problems.size());
-  stride_ = padded_lanes(lanes_);
+  stride_ = batch_stride(lanes_);
   shape_ = batch_shape(*system_, problems.front(), params);
   const std::vector<ValidSets> valid_sets = validate_lanes(problems, params);
   allocate_buffers();
@@ -94,22 +94,29 @@ LearnerBatch::LearnerBatch(const std::vector<LearningProblem>& problems, const s
               seeds[static_cast<std::size_t>(l)]);
 }
 
+int batch_stride(int lanes) {
+  const int s = padded_lanes(lanes);
+  return s % kAliasLanes == 0 ? s + kLanePad : s;
+}
+
 namespace {
-// Copies one lane's rows of a buffer between batches of strides sS and dS. The one lane-major
-// buffer (flight_recip, see HYBRIDLEARN_BATCH_BUFFERS) holds each lane's values as one block.
+// Copies one lane's `rows` rows of a buffer between batches of strides sS and dS, or, for a
+// lane-major buffer (HYBRIDLEARN_LANE_MAJOR_BUFFERS), its one block of `rows` values.
 template <class T>
-void copy_lane(AlignedVector<T>& dst, int dS, int dl, const AlignedVector<T>& src, int sS, int sl, bool lane_major) {
-  const std::size_t rows = src.size() / static_cast<std::size_t>(sS);
-  for (std::size_t r = 0; r < rows; ++r) {
-    if (lane_major) dst[static_cast<std::size_t>(dl) * rows + r] = src[static_cast<std::size_t>(sl) * rows + r];
-    else dst[r * static_cast<std::size_t>(dS) + static_cast<std::size_t>(dl)] = src[r * static_cast<std::size_t>(sS) + static_cast<std::size_t>(sl)];
+void copy_lane(AlignedVector<T>& dst, int dS, int dl, const AlignedVector<T>& src, int sS, int sl, std::size_t rows,
+               bool lane_major) {
+  if (lane_major) {
+    std::copy_n(&src[LearnerBatch::lane_at(0, sl, rows)], rows, &dst[LearnerBatch::lane_at(0, dl, rows)]);
+    return;
   }
+  for (std::size_t r = 0; r < rows; ++r)
+    dst[r * static_cast<std::size_t>(dS) + static_cast<std::size_t>(dl)] = src[r * static_cast<std::size_t>(sS) + static_cast<std::size_t>(sl)];
 }
 }  // namespace
 
 LearnerBatch::LearnerBatch(const LearnerBatch& src, std::span<const int> lanes)
     : lanes_(static_cast<int>(lanes.size())),
-      stride_(padded_lanes(lanes_)),
+      stride_(batch_stride(lanes_)),
       shape_(src.shape_),
       system_(src.system_),
       axis_index_(src.axis_index_),
@@ -121,15 +128,26 @@ LearnerBatch::LearnerBatch(const LearnerBatch& src, std::span<const int> lanes)
   for (int c = 0; c < lanes_; ++c) {
     const int l = lanes[static_cast<std::size_t>(c)];
     results[static_cast<std::size_t>(c)] = src.results[static_cast<std::size_t>(l)];
+    const BatchShape& s = shape_;
 #define HYBRIDLEARN_COPY_LANE(name, type, rows, init, role, doc) \
-  copy_lane(name, stride_, c, src.name, src.stride_, l, std::string_view(#name) == "flight_recip");
+  copy_lane(name, stride_, c, src.name, src.stride_, l, static_cast<std::size_t>(rows), false);
+#define HYBRIDLEARN_COPY_LANE_MAJOR(name, type, rows, init, role, doc) \
+  copy_lane(name, stride_, c, src.name, src.stride_, l, static_cast<std::size_t>(rows), true);
 #define HYBRIDLEARN_COPY_TUNE_LANE(name, type, rows, init, role, doc) \
-  copy_lane(tune.name, stride_, c, src.tune.name, src.stride_, l, false);
+  copy_lane(tune.name, stride_, c, src.tune.name, src.stride_, l, static_cast<std::size_t>(rows), false);
     HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_COPY_LANE)
+    HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_COPY_LANE_MAJOR)
     HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_COPY_TUNE_LANE)
 #undef HYBRIDLEARN_COPY_LANE
+#undef HYBRIDLEARN_COPY_LANE_MAJOR
 #undef HYBRIDLEARN_COPY_TUNE_LANE
   }
+}
+
+bool LearnerBatch::is_lane_major(std::string_view name) noexcept {
+#define HYBRIDLEARN_NAME_IS(n, type, rows, init, role, doc) || name == #n
+  return false HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_NAME_IS);
+#undef HYBRIDLEARN_NAME_IS
 }
 
 LearnerBatch LearnerBatch::clone_lanes(std::span<const int> lanes) const { return LearnerBatch(*this, lanes); }
@@ -137,11 +155,12 @@ LearnerBatch LearnerBatch::clone_lanes(std::span<const int> lanes) const { retur
 void LearnerBatch::assign_lane(int dst, int src) {
   auto copy = [&](auto& buf, std::string_view name) {
     if (name == "rng" || name == "group" || name == "steps" || name == "rhs_evals") return;
-    copy_lane(buf, stride_, dst, buf, stride_, src, name == "flight_recip");
+    copy_lane(buf, stride_, dst, buf, stride_, src, rows_of(name, buf), is_lane_major(name));
   };
 #define HYBRIDLEARN_COPY_WITHIN(name, type, rows, init, role, doc) copy(name, #name);
 #define HYBRIDLEARN_COPY_TUNE_WITHIN(name, type, rows, init, role, doc) copy(tune.name, "tune." #name);
   HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_COPY_WITHIN)
+  HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_COPY_WITHIN)
   HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_COPY_TUNE_WITHIN)
 #undef HYBRIDLEARN_COPY_WITHIN
 #undef HYBRIDLEARN_COPY_TUNE_WITHIN
@@ -176,6 +195,10 @@ void LearnerBatch::allocate_buffers() {
   const auto S = static_cast<std::size_t>(stride_);
 #define HYBRIDLEARN_ALLOCATE(name, type, rows, init, role, doc) name.assign(static_cast<std::size_t>(rows) * S, init);
   HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_ALLOCATE)
+  const auto B = static_cast<std::size_t>(lanes_);  // lane-major: the lanes only, no padding
+#define HYBRIDLEARN_ALLOCATE_LANE_MAJOR(name, type, rows, init, role, doc) name.assign(static_cast<std::size_t>(rows) * B, init);
+  HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_ALLOCATE_LANE_MAJOR)
+#undef HYBRIDLEARN_ALLOCATE_LANE_MAJOR
   TuneBuffers& tb = tune;
 #define HYBRIDLEARN_ALLOCATE_TUNE(name, type, rows, init, role, doc) tb.name.assign(static_cast<std::size_t>(rows) * S, init);
   HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_ALLOCATE_TUNE)
@@ -209,7 +232,7 @@ void LearnerBatch::load_lane(int l, const LearningProblem& p, const ValidSets& v
   x[at(shape_.n_internal + shape_.n_external, l)] = 0.0;
   for (int j = 0; j < shape_.n_params; ++j) sys_params[at(j, l)] = p.params[j];
   for (int a = 0; a < k; ++a)
-    for (int j = 0; j < m; ++j) controllers[at(a * m + j, l)] = p.controllers.inputs(a, j);
+    for (int j = 0; j < m; ++j) controllers[ctrl_at(a, j, l)] = p.controllers.inputs(a, j);
   for (int i = 0; i < eta; ++i) {
     for (int j = 0; j < nI; ++j) normals[at(i * nI + j, l)] = p.boundaries.normals(i, j);
     offsets[at(i, l)] = p.boundaries.offsets[i];
@@ -279,8 +302,8 @@ void LearnerBatch::rescan_value(int lane, int s) {
   for (int w = 0; w < words; ++w)
     for (std::uint64_t bits = valid_bits[at(s * words + w, lane)]; bits; bits &= bits - 1) {
       const int a = w * 64 + __builtin_ctzll(bits);
-      if (q[at(s * k + a, lane)] > best) {
-        best = q[at(s * k + a, lane)];
+      if (q[pair_at(s * k + a, lane)] > best) {
+        best = q[pair_at(s * k + a, lane)];
         arg = a;
       }
     }
@@ -289,7 +312,7 @@ void LearnerBatch::rescan_value(int lane, int s) {
 }
 
 void LearnerBatch::set_q(int lane, int s, int a, double value) {
-  q[at(s * shape_.k + a, lane)] = value;
+  q[pair_at(s * shape_.k + a, lane)] = value;
   if (!is_valid(lane, s, a)) return;  // outside E(s): V(s) does not see it
   double& vm = vmax[at(s, lane)];
   std::int32_t& va = varg[at(s, lane)];
@@ -303,31 +326,30 @@ void LearnerBatch::set_q(int lane, int s, int a, double value) {
 
 void LearnerBatch::learn_q(int lane, int s, int a, double value) {
   const int W = shape_.window, pair = s * shape_.k + a;
-  const std::int32_t cnt = q_count[at(pair, lane)]++;
+  const std::int32_t cnt = q_count[pair_at(pair, lane)]++;
   set_q(lane, s, a, value);
-  q_hist[at(pair * W + cnt % W, lane)] = value;
+  q_hist[hist_at(pair, cnt % W, lane)] = value;
   if (cnt + 1 == W && is_valid(lane, s, a)) --undertried[at(s, lane)];
-  pair_var[at(pair, lane)] = pair_variance(lane, s, a);
   const std::int32_t vc = v_count[at(s, lane)]++;
   v_hist[at(s * W + vc % W, lane)] = vmax[at(s, lane)];
 }
 
 double LearnerBatch::pair_variance(int lane, int s, int a) const {
   const int W = shape_.window, pair = s * shape_.k + a;
-  if (q_count[at(pair, lane)] < W) return params(lane).sigma_inf2;
-  return ring_variance(q_hist, *this, pair * W, W, lane);
+  if (q_count[pair_at(pair, lane)] < W) return params(lane).sigma_inf2;
+  return ring_variance(&q_hist[hist_at(pair, 0, lane)], 1, W);
 }
 
 double LearnerBatch::value_variance(int lane, int s) const {
   const int W = shape_.window;
   if (undertried[at(s, lane)] > 0 || v_count[at(s, lane)] < W) return params(lane).sigma_inf2;
-  return ring_variance(v_hist, *this, s * W, W, lane);
+  return ring_variance(&v_hist[at(s * W, lane)], static_cast<std::size_t>(stride_), W);
 }
 
 bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
                         bool or_along) {
   const BatchShape& sh = b.shape();
-  const int nI = sh.n_internal, m = sh.n_input;
+  const int nI = sh.n_internal;
   for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
   bool any = false;
   // Axis-aligned faces (axis_index: d_i = +-e_j): the dot is that one product, the same sign as
@@ -337,9 +359,9 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
   for (int a = 0; a < sh.k; ++a) {
     double dot = 0.0;
     if (axis)
-      dot = b.axis_sign()[static_cast<std::size_t>(face)] * b.controllers[b.at(a * m + only, lane)];
+      dot = b.axis_sign()[static_cast<std::size_t>(face)] * b.controllers[b.ctrl_at(a, only, lane)];
     else
-      for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.at(a * m + j, lane)];
+      for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.ctrl_at(a, j, lane)];
     if (dot < 0.0 || (or_along && dot == 0.0)) {
       bits[static_cast<std::size_t>(a / 64) * bits_stride] |= std::uint64_t{1} << (a % 64);
       any = true;
@@ -356,7 +378,7 @@ void LearnerBatch::rebuild_flight_cache(int lane) {
   for (int w = 0; w < words; ++w) flight_exact[at(w, lane)] = 0;
   for (int a = 0; a < k; ++a)
     for (int j = 0; j < m; ++j) {
-      const double u = controllers[at(a * m + j, lane)];
+      const double u = controllers[ctrl_at(a, j, lane)];
       const bool fits = std::abs(u) >= 1e-30 && std::abs(u) <= 1e30;
       // NaN where there is no reciprocal to use: the estimate's `v < t` then ignores the axis.
       r[static_cast<std::size_t>(j) * k + a] = fits ? static_cast<float>(1.0 / u) : std::numeric_limits<float>::quiet_NaN();
@@ -379,8 +401,7 @@ bool LearnerBatch::rebuild_caches(int lane) {
   for (int s = 0; s <= shape_.eta; ++s) {
     int under = 0;
     for (int a = 0; a < k; ++a) {
-      pair_var[at(s * k + a, lane)] = pair_variance(lane, s, a);
-      if (is_valid(lane, s, a) && q_count[at(s * k + a, lane)] < W) ++under;
+      if (is_valid(lane, s, a) && q_count[pair_at(s * k + a, lane)] < W) ++under;
     }
     undertried[at(s, lane)] = under;
     rescan_value(lane, s);

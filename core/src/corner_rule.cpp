@@ -12,7 +12,7 @@ namespace hybridlearn {
 namespace {
 // Controller a's exact flight from the lane's state to its next crossing (x_I moves linearly).
 double exact_flight(const LearnerBatch& b, int lane, int a) {
-  return first_crossing(b, lane, &b.controllers[b.at(a * b.shape().n_input, lane)], static_cast<std::size_t>(b.stride())).tau;
+  return first_crossing(b, lane, &b.controllers[b.ctrl_at(a, 0, lane)], 1).tau;
 }
 }  // namespace
 
@@ -208,7 +208,7 @@ void CornerRule::candidate_rates(LearnerBatch& b, int lane, const std::vector<in
   if (b.system().internal_rate_is_input()) {
     for (int c = 0; c < nc; ++c)
       for (int j = 0; j < nI; ++j)
-        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+        gather_dx_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.ctrl_at(cand[c], j, lane)];
     return;
   }
   gather_x_.resize(static_cast<std::size_t>(no) * nc);
@@ -216,7 +216,7 @@ void CornerRule::candidate_rates(LearnerBatch& b, int lane, const std::vector<in
   gather_p_.assign(static_cast<std::size_t>(std::max(1, sh.n_params)) * nc, 0.0);
   for (int c = 0; c < nc; ++c) {
     for (int j = 0; j < no; ++j) gather_x_[static_cast<std::size_t>(j) * nc + c] = b.x[b.at(j, lane)];
-    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.at(cand[c] * m + j, lane)];
+    for (int j = 0; j < m; ++j) gather_u_[static_cast<std::size_t>(j) * nc + c] = b.controllers[b.ctrl_at(cand[c], j, lane)];
     for (int j = 0; j < sh.n_params; ++j) gather_p_[static_cast<std::size_t>(j) * nc + c] = b.sys_params[b.at(j, lane)];
   }
   b.system().flow(nc, nc, gather_x_.data(), gather_u_.data(), sh.n_params ? gather_p_.data() : nullptr, gather_dx_.data());

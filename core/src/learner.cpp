@@ -29,7 +29,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   if (P.exploration == ExplorationRule::per_pair) {
     double mx = 0.0;
     for_each_bit(&b.valid_bits[b.at(s * words, lane)], S, words,
-                 [&](int a) { mx = std::max(mx, b.pair_var[b.at(s * k + a, lane)]); });
+                 [&](int a) { mx = std::max(mx, b.pair_variance(lane, s, a)); });
     d.sigma2 = mx;
   } else {
     d.sigma2 = b.value_variance(lane, s);
@@ -45,7 +45,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
     }
     double best = -std::numeric_limits<double>::infinity();
     for_each_bit(allowed, 1, words, [&](int a) {
-      const double v = b.q[b.at(s * k + a, lane)];
+      const double v = b.q[b.pair_at(s * k + a, lane)];
       if (v > best) {  // ties: the lowest index
         best = v;
         d.xi = a;
@@ -57,7 +57,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   double total = 0.0;
   int count = 0, last = -1;
   for_each_bit(allowed, 1, words, [&](int a) {
-    total += b.pair_var[b.at(s * k + a, lane)];
+    total += b.pair_variance(lane, s, a);
     ++count;
     last = a;
   });
@@ -81,7 +81,7 @@ Learner::Decision Learner::decide(LearnerBatch& b, int lane, int s, bool learnin
   bool found = false;
   for_each_bit(allowed, 1, words, [&](int a) {
     if (found) return;
-    acc += b.pair_var[b.at(s * k + a, lane)];
+    acc += b.pair_variance(lane, s, a);
     if (target < acc) {
       d.xi = a;
       found = true;
@@ -96,7 +96,7 @@ void Learner::begin_segment(LearnerBatch& b, int lane, int s, const Decision& d)
   b.beta[L] = s;
   b.xi[L] = d.xi;
   b.explored[L] = d.explore ? 1 : 0;
-  for (int j = 0; j < m; ++j) b.u[b.at(j, lane)] = b.controllers[b.at(d.xi * m + j, lane)];
+  for (int j = 0; j < m; ++j) b.u[b.at(j, lane)] = b.controllers[b.ctrl_at(d.xi, j, lane)];
   b.seg_t0[L] = b.t[L];
   b.seg_r0[L] = b.x[b.at(b.system().reward_row(), lane)];
 }
@@ -282,8 +282,8 @@ void Learner::update_q(LearnerBatch& b, const Hit& h) {
   const auto L = static_cast<std::size_t>(h.lane);
   const LearnerParams& P = b.params(h.lane);
   const int s = b.beta[L], a = b.xi[L], pair = s * b.shape().k + a;
-  const double qsa = b.q[b.at(pair, h.lane)];
-  const std::int32_t cnt = b.q_count[b.at(pair, h.lane)];
+  const double qsa = b.q[b.pair_at(pair, h.lane)];
+  const std::int32_t cnt = b.q_count[b.pair_at(pair, h.lane)];
   const double alpha = P.alpha_decay > 0.0 ? P.alpha / (1.0 + cnt / P.alpha_decay) : P.alpha;
   b.learn_q(h.lane, s, a, qsa + alpha * (h.reward + P.gamma * b.vmax[b.at(h.s_next, h.lane)] - qsa));
 }
@@ -372,7 +372,7 @@ void Learner::observe_rate_window(LearnerBatch& b, const Hit& h, long n) {
   const double rate = h.t > b.rwin_t0[L] ? (h.r - b.rwin_r0[L]) / (h.t - b.rwin_t0[L]) : 0.0;
   if (rate > b.best_window[L] && b.params(h.lane).keep_best) {
     const int pairs = b.shape().pairs(), eta = b.shape().eta;
-    for (int r = 0; r < pairs; ++r) b.best_q[b.at(r, h.lane)] = b.q[b.at(r, h.lane)];
+    std::copy_n(&b.q[b.pair_at(0, h.lane)], pairs, &b.best_q[b.pair_at(0, h.lane)]);
     for (int i = 0; i < eta; ++i) b.best_offsets[b.at(i, h.lane)] = b.offsets[b.at(i, h.lane)];
   }
   b.best_window[L] = std::max(b.best_window[L], rate);
@@ -390,7 +390,7 @@ void Learner::restore_best(LearnerBatch& b, int lane) {
   const BatchShape& sh = b.shape();
   for (int s = 0; s < sh.states(); ++s)
     for (int a = 0; a < sh.k; ++a)
-      if (b.is_valid(lane, s, a)) b.set_q(lane, s, a, b.best_q[b.at(s * sh.k + a, lane)]);
+      if (b.is_valid(lane, s, a)) b.set_q(lane, s, a, b.best_q[b.pair_at(s * sh.k + a, lane)]);
   for (int i = 0; i < sh.eta; ++i) {
     const double best = b.best_offsets[b.at(i, lane)];
     if (best > position_along(b, lane, i)) b.offsets[b.at(i, lane)] = best;

@@ -51,7 +51,7 @@ double* slot(LearnerBatch& b, int lane, int id, int j) {
   switch (kind_of(b, id)) {
     case offset_kind: return &b.offsets[b.at(i, lane)];
     case angle_kind: return &b.normals[b.at(i * b.shape().n_internal + j, lane)];
-    case controller_kind: return &b.controllers[b.at(i * b.shape().n_input + j, lane)];
+    case controller_kind: return &b.controllers[b.ctrl_at(i, j, lane)];
   }
   return nullptr;
 }

@@ -143,7 +143,7 @@ TEST(BatchIo, SaveLoadContinueIsBitIdenticalToAnUninterruptedRun) {
     EXPECT_TRUE(same_bits(whole.offsets, resumed.offsets));
     EXPECT_TRUE(same_bits(whole.x, resumed.x));
     EXPECT_TRUE(same_bits(whole.rng, resumed.rng));
-    EXPECT_TRUE(same_bits(whole.pair_var, resumed.pair_var));  // the rebuilt caches agree too
+    EXPECT_TRUE(same_bits(whole.vmax, resumed.vmax));  // the rebuilt caches agree too
     EXPECT_TRUE(same_bits(whole.vmax, resumed.vmax));
     EXPECT_TRUE(same_bits(whole.varg, resumed.varg));
   }

@@ -22,8 +22,32 @@ TEST(LearnerBatch, BuffersAreAlignedAndPadded) {
   EXPECT_EQ(b.stride(), 8);
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(b.x.data()) % kAlignment, 0u);
   EXPECT_EQ(reinterpret_cast<std::uintptr_t>(b.q.data()) % kAlignment, 0u);
-  EXPECT_EQ(b.q.size(), static_cast<std::size_t>(5 * 32 * 8));
+  EXPECT_EQ(b.x.size(), static_cast<std::size_t>(b.shape().n_ode() * 8));  // strided: padded to 8 lanes
+  // Lane-major tables hold the 5 lanes only: (eta + 1) k = 5 * 32 pairs each, one block per lane.
+  EXPECT_EQ(b.q.size(), static_cast<std::size_t>(5 * 32 * 5));
+  EXPECT_EQ(b.q_hist.size(), static_cast<std::size_t>(5 * 32 * 3 * 5));
+  EXPECT_EQ(b.controllers.size(), static_cast<std::size_t>(32 * 2 * 5));
+  EXPECT_EQ(b.pair_at(7, 3), static_cast<std::size_t>(3 * 160 + 7));
+  EXPECT_EQ(b.hist_at(7, 2, 3), static_cast<std::size_t>((3 * 160 + 7) * 3 + 2));
+  EXPECT_EQ(b.ctrl_at(4, 1, 3), static_cast<std::size_t>(3 * 64 + 4 * 2 + 1));
+  EXPECT_TRUE(LearnerBatch::is_lane_major("q"));
+  EXPECT_FALSE(LearnerBatch::is_lane_major("x"));
   EXPECT_EQ(b.active_count(), 5);  // padding lanes are not active
+}
+
+// A stride whose rows would lie a multiple of 2 KB apart gets one more block (L1 set aliasing).
+TEST(LearnerBatch, StrideAvoidsRowsAMultipleOf2KBApart) {
+  EXPECT_EQ(batch_stride(1), 8);
+  EXPECT_EQ(batch_stride(64), 64);
+  EXPECT_EQ(batch_stride(250), 264);
+  EXPECT_EQ(batch_stride(256), 264);
+  EXPECT_EQ(batch_stride(1024), 1032);
+  for (int lanes = 1; lanes <= 4096; ++lanes) {
+    const int s = batch_stride(lanes);
+    ASSERT_GE(s, lanes);
+    ASSERT_EQ(s % kLanePad, 0);
+    ASSERT_NE(s % kAliasLanes, 0) << lanes;
+  }
 }
 
 TEST(LearnerBatch, BadLearnerIsNamedWithItsIndex) {
@@ -115,7 +139,7 @@ TEST(LearnerBatch, QWritesKeepTheCachesEqualToAFullRebuild) {
   }
   long updates = 0;
   for (int r = 0; r < 3; ++r)
-    for (int pair = 0; pair < 5 * 32; ++pair) updates += b.q_count[b.at(pair, r)];
+    for (int pair = 0; pair < 5 * 32; ++pair) updates += b.q_count[b.pair_at(pair, r)];
   EXPECT_GT(updates, 9000);  // the learning updates ran, and reached the histories
 }
 
@@ -185,9 +209,9 @@ TEST(LearnerBatch, AssignLaneCopiesAllButTheLanesOwnStreamGroupAndWork) {
   const std::set<std::string> own{"rng", "group", "steps", "rhs_evals"};
   b.for_each_buffer([&](const std::string& name, const auto& buf, BufferRole) {
     const std::vector<double>& old = before.at(name);
-    const std::size_t rows = buf.size() / static_cast<std::size_t>(b.stride());
-    auto at = [&](std::size_t r, int lane) {  // flight_recip is lane-major
-      return name == "flight_recip" ? static_cast<std::size_t>(lane) * rows + r : r * b.stride() + static_cast<std::size_t>(lane);
+    const std::size_t rows = b.rows_of(name, buf);
+    auto at = [&](std::size_t r, int lane) {
+      return LearnerBatch::is_lane_major(name) ? LearnerBatch::lane_at(r, lane, rows) : r * b.stride() + static_cast<std::size_t>(lane);
     };
     for (std::size_t r = 0; r < rows; ++r) {
       const double want = own.count(name) ? old[at(r, 2)] : old[at(r, 1)];
@@ -220,7 +244,7 @@ TEST(LearnerBatch, ExchangeCopiesTheBestIntoTheWorst) {
     exchange_lanes(b, lanes);
     const std::vector<double> want = fraction == 0.5 ? std::vector<double>{11, 11, 12, 12} : std::vector<double>{11, 11, 12, 13};
     for (int l = 0; l < 4; ++l) {
-      EXPECT_EQ(b.q[b.at(0, l)], want[static_cast<std::size_t>(l)]) << "lane " << l << ", fraction " << fraction;
+      EXPECT_EQ(b.q[b.pair_at(0, l)], want[static_cast<std::size_t>(l)]) << "lane " << l << ", fraction " << fraction;
       EXPECT_EQ(b.rng[b.at(0, l)], rng0[static_cast<std::size_t>(l)]) << "lane " << l;  // its own stream
       EXPECT_EQ(b.xchg_t0[static_cast<std::size_t>(l)], 3.0);  // the rates restart
     }

@@ -28,16 +28,16 @@ void place_hit(LearnerBatch& b, int s, int a, int face, Eigen::Vector2d x, doubl
   b.seg_r0[0] = r0;
   b.t[0] = t;
   b.hit[0] = face;
-  for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.at(a * 2 + j, 0)];
+  for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.ctrl_at(a, j, 0)];
 }
 
-double Q(const LearnerBatch& b, int s, int a) { return b.q[b.at(s * b.shape().k + a, 0)]; }
+double Q(const LearnerBatch& b, int s, int a) { return b.q[b.pair_at(s * b.shape().k + a, 0)]; }
 
 void set_history(LearnerBatch& b, int s, int a, std::initializer_list<double> vals) {
   const int W = b.shape().window, k = b.shape().k;
   int w = 0;
-  for (double v : vals) b.q_hist[b.at((s * k + a) * W + (w++ % W), 0)] = v;
-  b.q_count[b.at(s * k + a, 0)] = static_cast<std::int32_t>(vals.size());
+  for (double v : vals) b.q_hist[b.hist_at(s * k + a, w++ % W, 0)] = v;
+  b.q_count[b.pair_at(s * k + a, 0)] = static_cast<std::int32_t>(vals.size());
 }
 
 }  // namespace
@@ -56,7 +56,7 @@ TEST(Learner, UpdateTenOnHandComputedNumbers) {
   L.on_hits(b, std::span<const int>(&lane, 1));
   // R = (0.5 - 0.1) / (3 - 1) = 0.2; Q += 0.75 * (0.2 + 0.25 * 0.8 - 0.1) = 0.225
   EXPECT_NEAR(Q(b, 1, 2), 0.325, 1e-15);
-  EXPECT_EQ(b.q_count[b.at(1 * 4 + 2, 0)], 1);
+  EXPECT_EQ(b.q_count[b.pair_at(1 * 4 + 2, 0)], 1);
   EXPECT_EQ(b.hits[0], 1);
   EXPECT_EQ(b.beta[0], 3);
 }
@@ -101,7 +101,7 @@ TEST(Learner, AlphaDecayUsesThePairsUpdateCount) {
   L.on_hits(b, std::span<const int>(&lane, 1));
   // alpha = 0.75 / (1 + 6 / 2) = 0.1875; target 0.2 + 0.25 * 0.8 = 0.4: Q = 0.1 + 0.1875 * 0.3
   EXPECT_NEAR(Q(b, 1, 2), 0.15625, 1e-15);
-  EXPECT_EQ(b.q_count[b.at(1 * 4 + 2, 0)], 7);
+  EXPECT_EQ(b.q_count[b.pair_at(1 * 4 + 2, 0)], 7);
   // A pair's first update uses alpha itself (the UpdateTen number).
   LearnerBatch c = one_lane(testing::square_problem(0.5), p);
   c.set_q(0, 1, 2, 0.1);
@@ -292,8 +292,8 @@ TEST(Learner, LocalStepIsBoundedByTheProbe) {
   p.c = 1.0;
   LearnerBatch b = one_lane(testing::square_problem(0.5), p);
   // A grazing crossing (d g/dt = 0.01, R = 0.504) makes c dR = 0.02 * 50: the step is capped at |dp|.
-  b.controllers[b.at(0 * 2 + 0, 0)] = 0.01;
-  b.controllers[b.at(0 * 2 + 1, 0)] = 1.0;
+  b.controllers[b.ctrl_at(0, 0, 0)] = 0.01;
+  b.controllers[b.ctrl_at(0, 1, 0)] = 1.0;
   place_hit(b, 3, 0, 0, {0.5, -0.4}, 0.0, 1.0, 0.0, 0.4);
   Learner L;
   const int lane = 0;

@@ -73,7 +73,7 @@ ControllerSet lane_controllers(const LearnerBatch& b, int lane) {
   ControllerSet c;
   c.inputs.resize(b.shape().k, 2);
   for (int a = 0; a < b.shape().k; ++a)
-    for (int j = 0; j < 2; ++j) c.inputs(a, j) = b.controllers[b.at(a * 2 + j, lane)];
+    for (int j = 0; j < 2; ++j) c.inputs(a, j) = b.controllers[b.ctrl_at(a, j, lane)];
   return c;
 }
 
@@ -95,14 +95,13 @@ void expect_consistent(LearnerBatch& b, int lane) {
         ASSERT_EQ(((b.inward_bits[b.at((s - 1) * words + a / 64, lane)] >> (a % 64)) & 1u) != 0, want);
       }
     }
-  const auto vmax = b.vmax, pv = b.pair_var;
+  const auto vmax = b.vmax;
   const auto varg = b.varg, under = b.undertried;
   b.rebuild_caches(lane);
   for (int s = 0; s <= eta; ++s) {
     EXPECT_EQ(vmax[b.at(s, lane)], b.vmax[b.at(s, lane)]);
     EXPECT_EQ(varg[b.at(s, lane)], b.varg[b.at(s, lane)]);
     EXPECT_EQ(under[b.at(s, lane)], b.undertried[b.at(s, lane)]);
-    for (int a = 0; a < k; ++a) EXPECT_EQ(pv[b.at(s * k + a, lane)], b.pair_var[b.at(s * k + a, lane)]);
   }
 }
 

@@ -86,8 +86,8 @@ TEST(KeepBest, LearnsExactlyAsWithoutItAndEvaluatesTheBestWindowsPolicy) {
     for (int s = 0; s < sh.states(); ++s)
       for (int a = 0; a < sh.k; ++a)
         if (kept.is_valid(l, s, a)) {
-          EXPECT_EQ(kept.q[kept.at(s * sh.k + a, l)], kept.best_q[kept.at(s * sh.k + a, l)]);
-          differ += plain.q[plain.at(s * sh.k + a, l)] != kept.q[kept.at(s * sh.k + a, l)];
+          EXPECT_EQ(kept.q[kept.pair_at(s * sh.k + a, l)], kept.best_q[kept.pair_at(s * sh.k + a, l)]);
+          differ += plain.q[plain.pair_at(s * sh.k + a, l)] != kept.q[kept.pair_at(s * sh.k + a, l)];
         }
     EXPECT_GT(differ, 0) << "lane " << l << ": the best window was the last one, nothing tested";
     for (int i = 0; i < sh.eta; ++i) EXPECT_GE(kept.offsets[kept.at(i, l)], kept.best_offsets[kept.at(i, l)]);

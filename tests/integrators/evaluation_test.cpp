@@ -174,9 +174,8 @@ TEST(CloneLanes, CopiesEveryBufferOfTheListedLanes) {
   ASSERT_EQ(c.lanes(), 3);
   std::vector<const char*> names;
   std::vector<std::vector<double>> src, dst;  // per buffer: the values of lane pick[i] / copy lane i
-  auto values = [](const auto& v, int stride, int lane, bool lane_major) {
+  auto values = [](const auto& v, std::size_t rows, int stride, int lane, bool lane_major) {
     std::vector<double> out;
-    const std::size_t rows = v.size() / static_cast<std::size_t>(stride);
     for (std::size_t r = 0; r < rows; ++r)
       out.push_back(static_cast<double>(lane_major ? v[static_cast<std::size_t>(lane) * rows + r]
                                                    : v[r * static_cast<std::size_t>(stride) + static_cast<std::size_t>(lane)]));
@@ -185,10 +184,10 @@ TEST(CloneLanes, CopiesEveryBufferOfTheListedLanes) {
   for (int i = 0; i < 3; ++i) {
     b.for_each_buffer([&](const char* name, const auto& v, BufferRole) {
       if (i == 0) names.push_back(name);
-      src.push_back(values(v, b.stride(), pick[static_cast<std::size_t>(i)], std::string(name) == "flight_recip"));
+      src.push_back(values(v, b.rows_of(name, v), b.stride(), pick[static_cast<std::size_t>(i)], LearnerBatch::is_lane_major(name)));
     });
     c.for_each_buffer([&](const char* name, const auto& v, BufferRole) {
-      dst.push_back(values(v, c.stride(), i, std::string(name) == "flight_recip"));
+      dst.push_back(values(v, c.rows_of(name, v), c.stride(), i, LearnerBatch::is_lane_major(name)));
     });
   }
   ASSERT_EQ(src.size(), dst.size());

@@ -326,7 +326,7 @@ class Replay final : public HitHandler {
  private:
   void begin(LearnerBatch& b) {
     const int a = seq_[static_cast<std::size_t>(seg_)];
-    for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.at(a * 2 + j, 0)];
+    for (int j = 0; j < 2; ++j) b.u[b.at(j, 0)] = b.controllers[b.ctrl_at(a, j, 0)];
     b.seg_t0[0] = b.t[0];
     b.seg_r0[0] = b.x[b.at(3, 0)];
   }

@@ -13,6 +13,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hybridlearn/base/aligned.hpp"
@@ -55,9 +56,9 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
 
 // THE list of a batch's per-lane buffers, as MuJoCo's mjxmacro: X(name, element type, rows,
 // initial value, role, doc). `rows` is an expression of the BatchShape `s`; every buffer is
-// (rows x stride), element (item, lane) at [item * stride + lane] (one exception, the cache
-// flight_recip, is lane-major: its row says so). It declares the members,
-// allocates them, and drives the save file and the tests that perturb every buffer.
+// (rows x stride), element (item, lane) at [item * stride + lane]; the lane-major ones are in
+// HYBRIDLEARN_LANE_MAJOR_BUFFERS below. The lists declare the members, allocate them, and drive
+// copies, the save file and the tests that perturb every buffer.
 #define HYBRIDLEARN_BATCH_BUFFERS(X)                                                                          \
   /* ---- continuous state (written by the integrator) ---- */                                               \
   X(x, double, s.n_ode(), 0.0, state, "(n_ode) [x_I; x_E; r]")                                                \
@@ -69,7 +70,6 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(seg_r0, double, 1, 0.0, state, "(1) reward accumulator at the segment's start")                          \
   X(step_h, double, 1, 0.0, state, "(1) the adaptive integrator's next step size, carried across segments (0: none yet)") \
   /* ---- the problem, per lane (tuning rewrites controllers, normals and offsets) ---- */                   \
-  X(controllers, double, s.k * s.n_input, 0.0, state, "(k*m) [xi*m + j] = u_xi(j)")                          \
   X(normals, double, s.eta * s.n_internal, 0.0, state, "(eta*n_I) [i*n_I + j] = d_i(j)")                     \
   X(centre, double, s.n_internal, 0.0, param, "(n_I) the point offsets are measured from")                   \
   X(offsets, double, s.eta, 0.0, state, "(eta) h_i, learned")                                                \
@@ -83,18 +83,11 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(valid_bits, std::uint64_t, s.states() * s.words(), 0, cache, "((eta+1)*words) E(beta) as bitsets")       \
   X(inward_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a < 0 (f_I = u only)") \
   X(away_bits, std::uint64_t, s.eta * s.words(), 0, cache, "(eta*words) bit a of face i: d_i.u_a <= 0, never nearer (f_I = u only)") \
-  /* lane-major, unlike the rest: lane l's k*m floats are [l*k*m, (l+1)*k*m), so one lane's flights scan  \
-     contiguous memory (core/flights.hpp). Filled for f_I = u with axis-aligned faces only. */            \
-  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
   X(flight_exact, std::uint64_t, s.words(), 0, cache, "(words) controllers with a component outside 1e+-30: flights exact") \
   X(vmax, double, s.states(), 0.0, cache, "(eta+1) V(s) = max over E(s) of Q(s, .)")                          \
   X(varg, std::int32_t, s.states(), 0, cache, "(eta+1) its argmax (lowest index on ties)")                   \
   X(undertried, std::int32_t, s.states(), 0, cache, "(eta+1) valid pairs of s with < sigma_n^2 updates")     \
-  X(pair_var, double, s.pairs(), 0.0, cache, "((eta+1)*k) sigma^2(s, a), sigma_inf^2 while under-tried")      \
   /* ---- the learner ---- */                                                                                \
-  X(q, double, s.pairs(), 0.0, state, "((eta+1)*k) Q(s, a); written only by set_q")                          \
-  X(q_hist, double, s.pairs() * s.window, 0.0, state, "((eta+1)*k*window) ring of recent Q(s,a) values")     \
-  X(q_count, std::int32_t, s.pairs(), 0, state, "((eta+1)*k) updates of each pair")                          \
   X(v_hist, double, s.states() * s.window, 0.0, state, "((eta+1)*window) ring of recent V(s)")              \
   X(v_count, std::int32_t, s.states(), 0, state, "(eta+1) updates of V(s)")                                  \
   X(state_explores, std::int64_t, s.states(), 0, state, "(eta+1) explorations chosen at s (max_state_explorations)") \
@@ -112,7 +105,6 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(eval_r0, double, 1, 0.0, state, "(1) reward accumulator there")                                          \
   X(rwin_t0, double, 1, 0.0, state, "(1) rate windows (rate_window): time at the current window's start")     \
   X(rwin_r0, double, 1, 0.0, state, "(1) rate windows: reward accumulator there")                             \
-  X(best_q, double, s.keeps_best ? s.pairs() : 0, 0.0, state, "((eta+1)*k, or 0) Q at the end of the best rate window (keep_best)") \
   X(best_offsets, double, s.eta, 0.0, state, "(eta) the offsets there")                                      \
   X(resume_phase, LanePhase, 1, LanePhase::done, state, "(1) the phase a paused lane returns to")            \
   X(evaluation_due, std::uint8_t, 1, 0, state, "(1) the lane paused for an evaluation not yet run") \
@@ -132,6 +124,20 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
   X(rhs_evals, std::int64_t, 1, 0, stat, "(1) right-hand side evaluations")                                  \
   X(corner_fallbacks, std::int64_t, 1, 0, stat, "(1) hits with no controller inward at every near face") \
   X(target_since, std::int64_t, 1, -1, stat, "(1) first evaluation of the current run at >= target_rate (-1: the last was below)")
+
+// THE list of the lane-major buffers, the same X(...) form: lane l's `rows` values are one block
+// [l * rows, (l + 1) * rows), and only the batch's lanes have one (no padding lanes). These are
+// the tables a learner scans one lane at a time (one boundary state's k pairs are contiguous) and
+// the ones that grow with (eta + 1) k: at N = 240 they are ~110 MB a lane. Element (item, lane) is
+// at lane_at(item, lane, rows); pair_at / hist_at for the pair tables.
+#define HYBRIDLEARN_LANE_MAJOR_BUFFERS(X)                                                                     \
+  X(controllers, double, s.k * s.n_input, 0.0, state, "(k*m) [xi*m + j] = u_xi(j); ctrl_at")                          \
+  /* filled for f_I = u with axis-aligned faces only (core/flights.hpp) */                                   \
+  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
+  X(q, double, s.pairs(), 0.0, state, "((eta+1)*k) Q(s, a); written only by set_q")                          \
+  X(q_hist, double, s.pairs() * s.window, 0.0, state, "((eta+1)*k*window) ring of recent Q(s,a) values")     \
+  X(q_count, std::int32_t, s.pairs(), 0, state, "((eta+1)*k) updates of each pair")                          \
+  X(best_q, double, s.keeps_best ? s.pairs() : 0, 0.0, state, "((eta+1)*k, or 0) Q at the end of the best rate window (keep_best)")
 
 // The cycle tuning's buffers (core/src/tuning.cpp; parameter ids: offset i, eta + angle i,
 // 2 eta + controller a), the same X(...) form. All of it is state or stat: a run that is saved
@@ -169,6 +175,13 @@ struct TuneBuffers {
 // run on whole SIMD blocks. For one flow call over a subset of lanes.
 void gather_lanes(const double* src, int rows, int stride, std::span<const int> lanes, int columns, double* dst);
 
+// The stride of a batch of `lanes` lanes: padded to kLanePad, plus one more block when that is a
+// multiple of kAliasLanes. Rows 2 KB apart (or 4 KB, 8 KB, ...) fall in a handful of L1 sets, and
+// the per-lane loops over a lane's rows (dopri's accept, the flight estimates) then missed on
+// every row: a batch of 1 024 lanes cost 3x per update.
+inline constexpr int kAliasLanes = 256;
+int batch_stride(int lanes);
+
 class LearnerBatch {
  public:
   // All problems must share one system object and one shape (eta, k, dimensions); all params one
@@ -189,6 +202,29 @@ class LearnerBatch {
   std::size_t at(int item, int lane) const noexcept {
     return static_cast<std::size_t>(item) * static_cast<std::size_t>(stride_) + static_cast<std::size_t>(lane);
   }
+  // A lane-major buffer of `rows` rows (HYBRIDLEARN_LANE_MAJOR_BUFFERS): element (item, lane).
+  static std::size_t lane_at(std::size_t item, int lane, std::size_t rows) noexcept {
+    return static_cast<std::size_t>(lane) * rows + item;
+  }
+  // Pair (s * k + a) of q, q_count and best_q; entry j of its ring in q_hist.
+  std::size_t pair_at(int pair, int lane) const noexcept {
+    return lane_at(static_cast<std::size_t>(pair), lane, static_cast<std::size_t>(shape_.pairs()));
+  }
+  // Component j of controller a (controllers).
+  std::size_t ctrl_at(int a, int j, int lane) const noexcept {
+    const auto m = static_cast<std::size_t>(shape_.n_input);
+    return lane_at(static_cast<std::size_t>(a) * m + static_cast<std::size_t>(j), lane, static_cast<std::size_t>(shape_.k) * m);
+  }
+  std::size_t hist_at(int pair, int j, int lane) const noexcept {
+    return pair_at(pair, lane) * static_cast<std::size_t>(shape_.window) + static_cast<std::size_t>(j);
+  }
+  // True for the buffers of HYBRIDLEARN_LANE_MAJOR_BUFFERS (by name, as for_each_buffer passes it).
+  static bool is_lane_major(std::string_view name) noexcept;
+  // A buffer's rows: its size over the stride, or over the lanes for a lane-major one.
+  template <class V>
+  std::size_t rows_of(std::string_view name, const V& buf) const noexcept {
+    return buf.size() / static_cast<std::size_t>(is_lane_major(name) ? lanes_ : stride_);
+  }
   bool active(int lane) const noexcept { return phase[static_cast<std::size_t>(lane)] <= LanePhase::evaluating; }
   int active_count() const noexcept;
 
@@ -196,6 +232,7 @@ class LearnerBatch {
   void fail_lane(int lane, std::string reason);
 
   HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_DECLARE_BUFFER)
+  HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_DECLARE_BUFFER)
   TuneBuffers tune;
 
   // Calls f(name, buffer, role) for every buffer of both lists (tuning's named "tune.<name>").
@@ -208,7 +245,7 @@ class LearnerBatch {
   // Writes Q(s, a) of a lane and keeps V(s) and its argmax right: the one writer of q.
   void set_q(int lane, int s, int a, double value);
   // A learning update of pair (s, a) to `value`: set_q, and the pair's and V(s)'s histories
-  // (q_hist, q_count, v_hist, v_count) with the caches that follow them (pair_var, undertried).
+  // (q_hist, q_count, v_hist, v_count) with the cache that follows them (undertried).
   void learn_q(int lane, int s, int a, double value);
   // sigma^2 of one pair (sigma_inf^2 while it has fewer than sigma_n^2 updates), and of V(s).
   double pair_variance(int lane, int s, int a) const;
@@ -256,6 +293,7 @@ class LearnerBatch {
 #define HYBRIDLEARN_VISIT_BUFFER(name, type, rows, init, role, doc) f(#name, self.name, BufferRole::role);
 #define HYBRIDLEARN_VISIT_TUNE(name, type, rows, init, role, doc) f("tune." #name, self.tune.name, BufferRole::role);
     HYBRIDLEARN_BATCH_BUFFERS(HYBRIDLEARN_VISIT_BUFFER)
+    HYBRIDLEARN_LANE_MAJOR_BUFFERS(HYBRIDLEARN_VISIT_BUFFER)
     HYBRIDLEARN_TUNE_BUFFERS(HYBRIDLEARN_VISIT_TUNE)
 #undef HYBRIDLEARN_VISIT_BUFFER
 #undef HYBRIDLEARN_VISIT_TUNE

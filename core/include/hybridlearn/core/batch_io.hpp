@@ -20,7 +20,7 @@
 namespace hybridlearn {
 
 // 2: the buffer tables, with tuning, normals and controllers as state and problem_id.
-inline constexpr unsigned kBatchStateVersion = 6;  // 4: step_h, resume_phase, target_since (evaluations); 5: rate windows; 6: lanes' groups, exchanges
+inline constexpr unsigned kBatchStateVersion = 7;  // 4: step_h, resume_phase, target_since (evaluations); 5: rate windows; 6: lanes' groups, exchanges; 7: lane-major tables, no padding lanes
 
 void save_batch_state(const LearnerBatch& b, std::ostream& out);
 // Writes PATH.tmp, then renames it over PATH (a crash never leaves half a file). Throws
