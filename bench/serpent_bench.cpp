@@ -58,7 +58,7 @@ void BM_SerpentRhs(benchmark::State& st) {
   }
   st.SetItemsProcessed(st.iterations() * lanes);
 }
-BENCHMARK(BM_SerpentRhs)->Args({15, 8})->Args({15, 64})->Args({15, 1024})->Args({5, 64})->Args({10, 64})->Args({30, 64})->Args({60, 64});
+BENCHMARK(BM_SerpentRhs)->Args({15, 1})->Args({15, 2})->Args({15, 8})->Args({15, 64})->Args({15, 1024})->Args({5, 64})->Args({10, 64})->Args({30, 64})->Args({60, 64});
 
 // Learners that run a fixed number of learning updates each (no convergence wait), so a run's
 // work is known: lanes x hits.

@@ -71,10 +71,10 @@ hl::SweepConfig train_config(int links, long max_hits, Eval eval, int trials) {
                                 kCliBatch);
 }
 
-// Bytes of one batch's per-lane buffers (the buffer table and the tuning's), per lane, for the
-// batch size the runner allocates (config.batch).
+// Bytes of one batch's per-lane buffers (the buffer tables and the tuning's), per lane, for the
+// batch the runner allocates (config.batch lanes, or fewer when there are fewer learners).
 double bytes_per_learner(const hl::SweepConfig& c, const hl::SweepPoint& pt) {
-  const int lanes = c.batch;
+  const int lanes = std::min(c.batch, c.trials);
   std::vector<hl::LearningProblem> problems;
   std::vector<hl::LearnerParams> params(static_cast<std::size_t>(lanes), pt.params);
   std::vector<std::uint64_t> seeds;
@@ -149,6 +149,7 @@ void BM_SerpentCliDefaults(benchmark::State& st) {
 BENCHMARK(BM_SerpentCliDefaults)
     ->ArgNames({"lanes", "threads", "eval"})
     ->Args({8, 1, 0})->Args({8, 1, 1})->Args({16, 2, 0})
+    ->Args({1, 1, 1})->Args({10, 1, 1})  // one learner (train's default), and a batch of 8 and one of 2
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // Item 2. Cost against N with k = 21 N and eta = 2 N (the serpent's defaults): 8 learners, one
@@ -162,6 +163,17 @@ void BM_SerpentCliDefaultsLinks(benchmark::State& st) {
 BENCHMARK(BM_SerpentCliDefaultsLinks)
     ->ArgNames({"links"})
     ->Arg(5)->Arg(15)->Arg(30)->Arg(60)
+    ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
+
+// Larger serpents, one learner (`train --system serpent --links N --max-hits 20 --post-hits 0
+// --eval-hits 1`): what it allocates (bytes_per_learner) and its set-up, which the 20 hits leave
+// as most of the time. args: links.
+void BM_SerpentOneLearnerLinks(benchmark::State& st) {
+  run_train(st, train_config(static_cast<int>(st.range(0)), 20, Eval::short_cli, 1), 1);
+}
+BENCHMARK(BM_SerpentOneLearnerLinks)
+    ->ArgNames({"links"})
+    ->Arg(60)->Arg(120)->Arg(240)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
 // Item 3. Lane scan: L learners (trials) of 200 learning hits each and a one-hit evaluation,

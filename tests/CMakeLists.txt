@@ -26,6 +26,7 @@ add_executable(hybridlearn_tests ${system_tests}
   kernels/serpent_kernel_test.cpp
   kernels/sincos_test.cpp
   sweep/config_test.cpp
+  sweep/cost_counters_test.cpp
   sweep/replay_test.cpp
   sweep/results_test.cpp
   sweep/runner_test.cpp

@@ -102,12 +102,12 @@ void BatchedDopriIntegrator::start_segments(LearnerBatch& b, const SegmentPlan&,
   const double* params = w.np ? b.sys_params.data() : nullptr;
   const bool whole = C >= S;
   if (whole) {
-    w.sys->flow(S, S, b.x.data(), b.u.data(), params, w.cdx.data());
+    w.sys->flow(b.lanes(), S, b.x.data(), b.u.data(), params, w.cdx.data());
   } else {
     gather_lanes(b.x.data(), n, S, lanes, C, w.cx.data());  // padded with a real lane
     gather_lanes(b.u.data(), w.m, S, lanes, C, w.cu.data());
     gather_lanes(b.sys_params.data(), w.np, S, lanes, C, w.cp.data());
-    w.sys->flow(C, C, w.cx.data(), w.cu.data(), w.np ? w.cp.data() : nullptr, w.cdx.data());
+    w.sys->flow(nc, C, w.cx.data(), w.cu.data(), w.np ? w.cp.data() : nullptr, w.cdx.data());
   }
   const int cols = whole ? S : C;
   for (int c = 0; c < nc; ++c) {
@@ -143,7 +143,10 @@ void BatchedDopriIntegrator::stages(LearnerBatch& b, int c0, int cols) {
   std::array<const double*, 7> k;
   for (std::size_t j = 0; j < 7; ++j) k[j] = w.k[j].data() + o;
   const double* params = w.np ? b.sys_params.data() + o : nullptr;
-  auto f = [&](const double* x, double* dx) { w.sys->flow(cols, S, x, b.u.data() + o, params, dx); };
+  // The flow of the batch's own lanes only: a run's last block may end in padding lanes, and a
+  // kernel that sees a short tail computes it lane by lane (kernels/serpent_blocks.inc).
+  const int real = std::min(cols, b.lanes() - c0);
+  auto f = [&](const double* x, double* dx) { w.sys->flow(real, S, x, b.u.data() + o, params, dx); };
   auto stage = [&](const auto& ks, const auto& a, int out) {
     dopri_combine(static_cast<int>(ks.size()), n, S, cols, y, hh, ks.data(), a.data(), w.ytmp.data() + o);
     f(w.ytmp.data() + o, w.k[static_cast<std::size_t>(out)].data() + o);

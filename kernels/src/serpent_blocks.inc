@@ -89,8 +89,9 @@ inline void link_step(Acc& a, const double* __restrict th, const double* __restr
   }
 }
 
-// Lanes [base, base + 8) when Full, else the n < 8 lanes [base, base + n), computed as a full
-// block whose missing lanes repeat lane `base` (so no lane reads or writes past the batch).
+// The n <= 8 lanes [base, base + n). Full: read as a whole block of rows [base, base + 8), which
+// must exist (n < 8 only where the rows have room: flow_blocks); else gathered into a full block
+// whose missing lanes repeat lane `base`, so that nothing is read or written past the lanes.
 template <SerpentDrag D, bool Full>
 void block(int N, int S, const double* __restrict x, const double* __restrict u, const double* __restrict p,
            double* __restrict dx, int base, int n) {
@@ -141,7 +142,7 @@ void block(int N, int S, const double* __restrict x, const double* __restrict u,
     ax[l] = a.fx[l] / a.ms[l];
     ay[l] = a.fy[l] / a.ms[l];
   }
-  const int nl = Full ? kBlock : n;
+  const int nl = n;  // (a full block read for a short tail writes only its n lanes)
   for (int i = 0; i < N; ++i) {
     const double* ui = u + at(i, S, base);
     double* out = dx + at(i, S, base);
@@ -163,11 +164,84 @@ void block(int N, int S, const double* __restrict x, const double* __restrict u,
   }
 }
 
+// One lane, vectorised over its links instead of over lanes: what a block of one or two lanes
+// costs in block() is a whole block's sincos per link. The links go in chunks of 8: the angle and
+// rate prefix sums and the velocity and drag recurrences run link by link, as in link_step, and
+// only the sincos of the chunk's 8 angles runs as a vector. Every operation on a value is the one
+// link_step does, in the same order, so the results are bit-identical to the lane's in a block
+// (SerpentKernel.LaneResultIndependentOfPosition).
+template <SerpentDrag D>
+void one_lane(int N, int S, const double* __restrict x, const double* __restrict u, const double* __restrict p,
+              double* __restrict dx, int lane) {
+  const double xd = x[at(N + 2, S, lane)], yd = x[at(N + 3, S, lane)];
+  double phi = std::numbers::pi, phid = 0.0, vx = xd, vy = yd, fx = 0.0, fy = 0.0, ms = 0.0;
+  for (int i0 = 0; i0 < N; i0 += kBlock) {
+    const int m = N - i0 < kBlock ? N - i0 : kBlock;
+    alignas(64) double ph[kBlock] = {}, pd[kBlock], sn[kBlock], cs[kBlock];
+    for (int j = 0; j < m; ++j) {
+      phi = phi + x[at(i0 + j, S, lane)];
+      phid = phid + u[at(i0 + j, S, lane)];
+      ph[j] = phi;
+      pd[j] = phid;
+    }
+#pragma omp simd
+    for (int j = 0; j < kBlock; ++j) sincos_lane(ph[j], sn[j], cs[j]);
+    for (int j = 0; j < m; ++j) {
+      const int i = i0 + j;
+      const double li = p[at(i, S, lane)], mi = p[at(N + i, S, lane)], cc = p[at(2 * N + i, S, lane)];
+      const double w = li * pd[j];
+      const double hw = 0.5 * w;
+      const double px = fmadd(-hw, sn[j], vx);
+      const double py = fmadd(hw, cs[j], vy);
+      vx = fmadd(-w, sn[j], vx);
+      vy = fmadd(w, cs[j], vy);
+      if constexpr (D == SerpentDrag::componentwise) {
+        fx = fmadd(-cc, px * std::abs(px), fx);
+        fy = fmadd(-cc, py * std::abs(py), fy);
+      } else if constexpr (D == SerpentDrag::isotropic) {
+        const double g = cc * std::sqrt(fmadd(px, px, py * py));
+        fx = fmadd(-g, px, fx);
+        fy = fmadd(-g, py, fy);
+      } else if constexpr (D == SerpentDrag::prose) {
+        const double g = (cc * (pd[j] * pd[j])) / std::sqrt(fmadd(px, px, fmadd(py, py, kEps2)));
+        fx = fmadd(-g, px, fx);
+        fy = fmadd(-g, py, fy);
+      } else {
+        fx = fmadd(-cc, px * px, fx);
+        fy = fmadd(-cc, py * py, fy);
+      }
+      ms = ms + mi;
+    }
+  }
+  for (int i = 0; i < N; ++i) dx[at(i, S, lane)] = u[at(i, S, lane)];
+  dx[at(N, S, lane)] = xd;
+  dx[at(N + 1, S, lane)] = yd;
+  dx[at(N + 2, S, lane)] = fx / ms;
+  dx[at(N + 3, S, lane)] = fy / ms;
+  dx[at(N + 4, S, lane)] = xd;
+}
+
+// A tail of at most this many lanes runs lane by lane (one_lane), a longer one as a gathered block.
+constexpr int kOneLaneTail = 1;
+
+// The tail of lanes - full < 8 lanes: lane by lane when it is one lane; as a full block when the
+// rows have room for one (a batch's stride is a multiple of 8: the padding lanes are read, their
+// values dropped, never written); else gathered. The gathered block costs ~4x a full one (504
+// against 125 ns at N = 15: eight scalar stores per row, then a vector load of them), so it is
+// kept for callers whose rows end with the lanes.
 template <SerpentDrag D>
 void flow_blocks(int N, int lanes, int S, const double* x, const double* u, const double* p, double* dx) {
   const int full = lanes / kBlock * kBlock;
   for (int b = 0; b < full; b += kBlock) block<D, true>(N, S, x, u, p, dx, b, kBlock);
-  if (full < lanes) block<D, false>(N, S, x, u, p, dx, full, lanes - full);
+  const int n = lanes - full;
+  if (n == 0) return;
+  if (n <= kOneLaneTail) {
+    for (int l = full; l < lanes; ++l) one_lane<D>(N, S, x, u, p, dx, l);
+  } else if (full + kBlock <= S) {
+    block<D, true>(N, S, x, u, p, dx, full, n);
+  } else {
+    block<D, false>(N, S, x, u, p, dx, full, n);
+  }
 }
 
 }  // namespace
