@@ -165,11 +165,11 @@ BENCHMARK(BM_SerpentCliDefaultsLinks)
     ->Arg(5)->Arg(15)->Arg(30)->Arg(60)
     ->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(1)->Repetitions(3)->ReportAggregatesOnly(true);
 
-// Larger serpents, one learner (`train --system serpent --links N --max-hits 20 --post-hits 0
-// --eval-hits 1`): what it allocates (bytes_per_learner) and its set-up, which the 20 hits leave
-// as most of the time. args: links.
+// Larger serpents, one learner of one learning hit and a one-hit evaluation (no burn-in): what it
+// allocates (bytes_per_learner) and its set-up (problem draw, validation, buffers, caches), which
+// is nearly all of the time. args: links.
 void BM_SerpentOneLearnerLinks(benchmark::State& st) {
-  run_train(st, train_config(static_cast<int>(st.range(0)), 20, Eval::short_cli, 1), 1);
+  run_train(st, train_config(static_cast<int>(st.range(0)), 1, Eval::one_hit, 1), 1);
 }
 BENCHMARK(BM_SerpentOneLearnerLinks)
     ->ArgNames({"links"})

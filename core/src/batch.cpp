@@ -106,7 +106,8 @@ template <class T>
 void copy_lane(AlignedVector<T>& dst, int dS, int dl, const AlignedVector<T>& src, int sS, int sl, std::size_t rows,
                bool lane_major) {
   if (lane_major) {
-    std::copy_n(&src[LearnerBatch::lane_at(0, sl, rows)], rows, &dst[LearnerBatch::lane_at(0, dl, rows)]);
+    if (rows > 0)  // (best_q has no rows without keep_best: no element to take the address of)
+      std::copy_n(src.data() + LearnerBatch::lane_at(0, sl, rows), rows, dst.data() + LearnerBatch::lane_at(0, dl, rows));
     return;
   }
   for (std::size_t r = 0; r < rows; ++r)
