@@ -347,11 +347,14 @@ double LearnerBatch::value_variance(int lane, int s) const {
   return ring_variance(&v_hist[at(s * W, lane)], static_cast<std::size_t>(stride_), W);
 }
 
-bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
-                        bool or_along) {
+bool face_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* inward, std::uint64_t* away,
+                      std::size_t bits_stride) {
   const BatchShape& sh = b.shape();
-  const int nI = sh.n_internal;
-  for (int w = 0; w < sh.words(); ++w) bits[static_cast<std::size_t>(w) * bits_stride] = 0;
+  const int nI = sh.n_internal, words = sh.words();
+  for (int w = 0; w < words; ++w) {
+    inward[static_cast<std::size_t>(w) * bits_stride] = 0;
+    if (away) away[static_cast<std::size_t>(w) * bits_stride] = 0;
+  }
   bool any = false;
   // Axis-aligned faces (axis_index: d_i = +-e_j): the dot is that one product, the same sign as
   // the full sum (whose other terms are +-0), in O(k) instead of O(k n_I).
@@ -363,12 +366,24 @@ bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t
       dot = b.axis_sign()[static_cast<std::size_t>(face)] * b.controllers[b.ctrl_at(a, only, lane)];
     else
       for (int j = 0; j < nI; ++j) dot += b.normals[b.at(face * nI + j, lane)] * b.controllers[b.ctrl_at(a, j, lane)];
-    if (dot < 0.0 || (or_along && dot == 0.0)) {
-      bits[static_cast<std::size_t>(a / 64) * bits_stride] |= std::uint64_t{1} << (a % 64);
+    const std::size_t w = static_cast<std::size_t>(a / 64) * bits_stride;
+    const std::uint64_t bit = std::uint64_t{1} << (a % 64);
+    if (dot < 0.0) {
+      inward[w] |= bit;
       any = true;
     }
+    if (away && dot <= 0.0) away[w] |= bit;
   }
   return any;
+}
+
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
+                        bool or_along) {
+  if (!or_along) return face_controllers(b, lane, face, bits, nullptr, bits_stride);
+  face_controllers(b, lane, face, bits, bits, bits_stride);  // away includes inward: one set
+  for (int w = 0; w < b.shape().words(); ++w)
+    if (bits[static_cast<std::size_t>(w) * bits_stride]) return true;
+  return false;
 }
 
 // The lane's flight_recip block and flight_exact bits (core/flights.hpp): reciprocals only where
@@ -393,8 +408,7 @@ bool LearnerBatch::rebuild_caches(int lane) {
   bool all = true;
   if (system_->internal_rate_is_input()) {
     for (int i = 0; i < shape_.eta; ++i) {
-      all = inward_controllers(*this, lane, i, &inward_bits[at(i * words, lane)], S) && all;
-      inward_controllers(*this, lane, i, &away_bits[at(i * words, lane)], S, /*or_along=*/true);
+      all = face_controllers(*this, lane, i, &inward_bits[at(i * words, lane)], &away_bits[at(i * words, lane)], S) && all;
       for (int w = 0; w < words; ++w) valid_bits[at((i + 1) * words + w, lane)] = inward_bits[at(i * words + w, lane)];
     }
     if (!axis_index_.empty()) rebuild_flight_cache(lane);

@@ -307,5 +307,9 @@ class LearnerBatch {
 // or_along: also those along the face (d_i.u_a = 0), which never bring the state nearer to it.
 bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
                         bool or_along = false);
+// Both sets of face i in one pass over the controllers: `inward` (d_i.u_a < 0) and, when `away`
+// is not null, `away` (d_i.u_a <= 0). Returns whether any controller is inward.
+bool face_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* inward, std::uint64_t* away,
+                      std::size_t bits_stride);
 
 }  // namespace hybridlearn
