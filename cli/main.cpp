@@ -62,6 +62,29 @@ std::string renamed_flag(int argc, char** argv) {
   }
   return "";
 }
+// "hybridlearn: did you mean --boundaries? (--bondaries is no flag of train)" for the first word
+// that looks like a flag of the chosen subcommand but is none; "" otherwise.
+std::string flag_hint(const CLI::App& app, int argc, char** argv) {
+  const CLI::App* sub = nullptr;
+  for (const CLI::App* s : app.get_subcommands({})) {
+    for (int i = 1; i < argc && !sub; ++i)
+      if (argv[i] == s->get_name()) sub = s;
+  }
+  if (!sub) return "";
+  std::vector<std::string> names;
+  for (const CLI::Option* o : sub->get_options())
+    for (const std::string& n : o->get_lnames()) names.push_back(n);
+  for (int i = 1; i < argc; ++i) {
+    std::string w = argv[i];
+    if (w.rfind("--", 0) != 0 || w.size() < 3) continue;
+    w = w.substr(2, w.find('=') == std::string::npos ? std::string::npos : w.find('=') - 2);
+    if (std::find(names.begin(), names.end(), w) != names.end()) continue;
+    const std::string near = hl::nearest_name(w, names);
+    if (!near.empty())
+      return "hybridlearn: did you mean --" + near + "? (--" + w + " is no flag of " + sub->get_name() + ")";
+  }
+  return "";
+}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -109,7 +132,9 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    if (app.exit(e) == 0) return 0;  // --help, --version
+    if (const std::string hint = flag_hint(app, argc, argv); !hint.empty()) std::fprintf(stderr, "%s\n", hint.c_str());
+    return 2;  // bad input, as every other error (docs/sweeps.md)
   }
   try {
     hl::active_simd_target();  // a bad HYBRIDLEARN_SIMD fails here, before any work

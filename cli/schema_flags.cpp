@@ -13,6 +13,17 @@ std::string help_of(const KeySpec& k, const std::string& note) {
   return h + note;
 }
 
+// What --help shows for the value (the flag's text is parsed by the key's own rules).
+const char* type_name_of(const KeySpec& k) {
+  switch (k.type) {
+    case KeyType::integer: return "INT";
+    case KeyType::real: return "FLOAT";
+    case KeyType::boolean: return "BOOL";
+    case KeyType::choice: return k.choices.empty() ? "TEXT" : "CHOICE";
+  }
+  return "TEXT";
+}
+
 }  // namespace
 
 void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note) {
@@ -24,7 +35,7 @@ void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vect
     Entry& e = entries_[path];
     e.section = section;
     e.spec = k;
-    e.option = app.add_option(names, e.text, help_of(k, note));
+    e.option = app.add_option(names, e.text, help_of(k, note))->type_name(type_name_of(k));
   }
 }
 

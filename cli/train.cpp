@@ -94,10 +94,17 @@ std::string trial_line(const LaneResult& r, const LearnerParams& p, const std::v
 }
 
 void print_summary(const Tally& t, int trials, const RateDisplay& rd, const std::vector<ReferenceRate>& refs) {
-  std::printf("summary: %d trials, %zu converged (mean %.0f iterations), %d not converged, %zu steady (mean from hit %.0f), "
-              "%d failed; greedy rate %.4f +- %.4f",
-              trials, t.iters.size(), mean_of(t.iters), t.not_conv, t.steady_iters.size(), mean_of(t.steady_iters),
-              t.failed, mean_of(t.rates), std_of(t.rates));
+  // "3 converged (mean 313 iterations)", or "0 converged" (no mean of nothing).
+  auto counted = [](std::size_t n, const std::string& what, const char* mean_format, double mean) {
+    if (n == 0) return "0 " + what;
+    char buf[64];
+    std::snprintf(buf, sizeof buf, mean_format, mean);
+    return std::to_string(n) + " " + what + " (" + buf + ")";
+  };
+  std::printf("summary: %d trials, %s, %d not converged, %s, %d failed; greedy rate %.4f +- %.4f", trials,
+              counted(t.iters.size(), "converged", "mean %.0f iterations", mean_of(t.iters)).c_str(), t.not_conv,
+              counted(t.steady_iters.size(), "steady", "mean from hit %.0f", mean_of(t.steady_iters)).c_str(), t.failed,
+              mean_of(t.rates), std_of(t.rates));
   if (rd.scale > 0.0)
     std::printf(" %s = %.3f +- %.3f %s; %% of the %s %.1f +- %.1f", rd.unit.c_str(), rd.scale * mean_of(t.rates),
                 rd.scale * std_of(t.rates), rd.shown_unit.c_str(), refs[0].name.c_str(), mean_of(t.pct), std_of(t.pct));
@@ -164,11 +171,16 @@ void add_problem_options(CLI::App& sub, TrainOptions& o) {
   system.default_text = system_registry().front().name;
   o.flags.add(sub, "system", {system});
   o.flags.add_system_keys(sub);
-  sub.add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")->capture_default_str();
-  sub.add_option("--trials", o.trials, "Learners to run; with more than one, learner i uses a seed derived from (seed, i)")
-      ->capture_default_str();
+  // Text, checked against the sweep's root keys (train_config); shown as the integers they are.
+  sub.add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")
+      ->capture_default_str()
+      ->type_name("INT");
+  sub.add_option("--trials", o.trials,
+                 "Learners to run: one uses the seed itself; more, learner i the seed derive_seed(seed, i)")
+      ->capture_default_str()
+      ->type_name("INT");
   sub.add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
-  sub.add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str();
+  sub.add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str()->type_name("INT");
   o.flags.add(sub, "learner", learner_key_specs());
   o.flags.add(sub, "integrator", integrator_keys());
 }

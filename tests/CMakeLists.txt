@@ -9,6 +9,7 @@ add_executable(hybridlearn_tests ${system_tests}
   core/learner_test.cpp
   core/polytope_test.cpp
   base/rng_test.cpp
+  base/error_test.cpp
   core/schema_test.cpp
   base/simd_target_test.cpp
   core/steady_test.cpp
@@ -61,7 +62,7 @@ cli_test(train_scooter "system=scooter direction=forward .*greedy rate .* cm/s" 
 cli_test(train_scooter_backward "system=scooter direction=backward .*greedy rate" train --system scooter --direction backward --max-hits 3000 --post-hits 100)
 cli_fails(unknown_direction "--direction" train --system scooter --direction sideways)
 cli_fails(controllers_not_multiple_of_8 "--controllers: k must be a positive multiple of 8" train --controllers 30)
-cli_fails(too_few_boundaries "--boundaries: .*at least n_I \\+ 1 = 3" train --boundaries 2)
+cli_fails(too_few_boundaries "--boundaries: must be >= 3, got 2" train --boundaries 2)
 cli_fails(nan_alpha "--alpha: must be in \\(0, 1\\]" train --alpha nan)
 cli_fails(gamma_out_of_range "--gamma: must be in \\[0, 1\\)" train --gamma 1)
 cli_fails(unknown_mode "--mode" train --mode greedy)

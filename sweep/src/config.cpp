@@ -61,6 +61,14 @@ class Parser {
     }
   }
 
+  // " (did you mean 'mode'?)" for a near miss, else " (expected one of ...)".
+  static std::string expected_text(const std::string& key, const std::vector<KeySpec>& keys) {
+    std::vector<std::string> names;
+    for (const KeySpec& k : keys) names.push_back(k.name);
+    const std::string near = nearest_name(key, names);
+    return near.empty() ? " (expected one of " + key_names(keys) + ")" : " (did you mean '" + near + "'?)";
+  }
+
   // system.* keys are checked once the system's name is known (it can be a grid axis).
   KeyType kind_of_path(const std::string& path, int line) const {
     const auto dot = path.find('.');
@@ -70,15 +78,15 @@ class Parser {
     if (sec == "learner") {
       if (auto* k = find_key(learner_key_specs(), key)) return k->type;
       if (const std::string why = renamed_key_reason(path); !why.empty()) fail(line, path, why);
-      fail(line, path, "unknown learner key (expected one of " + key_names(learner_key_specs()) + ")");
+      fail(line, path, "unknown learner key" + expected_text(key, learner_key_specs()));
     }
     if (sec == "integrator") {
       if (auto* k = find_key(integrator_keys(), key)) return k->type;
-      fail(line, path, "unknown integrator key (expected one of " + key_names(integrator_keys()) + ")");
+      fail(line, path, "unknown integrator key" + expected_text(key, integrator_keys()));
     }
     if (sec == "search") {
       if (auto* k = find_key(search_key_specs(), key)) return k->type;
-      fail(line, path, "unknown search key (expected one of " + key_names(search_key_specs()) + ")");
+      fail(line, path, "unknown search key" + expected_text(key, search_key_specs()));
     }
     if (sec == "system") {
       if (key == "name") return KeyType::choice;
@@ -106,7 +114,7 @@ class Parser {
       if (keys) {
         const KeySpec* spec = find_key(*keys, key);
         if (!spec && !renamed_key_reason(path).empty()) fail(line_of(v), path, renamed_key_reason(path));
-        if (!spec) fail(line_of(v), path, "unknown key (expected one of " + key_names(*keys) + ")");
+        if (!spec) fail(line_of(v), path, "unknown key" + expected_text(key, *keys));
         kind = spec->type;
       } else {
         kind = kind_of_path(path, line_of(v));

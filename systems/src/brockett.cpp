@@ -109,7 +109,7 @@ HYBRIDLEARN_BUILT_IN_SYSTEM(brockett, 1) {
   static const SystemDescriptor d{
       "brockett",
       "Brockett's integrator (Table I, Fig. 3): x_I in [-1, 1]^2, f_I = u, reward the swept area rate",
-      {key_integer("boundaries", BrockettSetup{}.boundaries, "decision boundaries eta (>= 3)", 1),
+      {key_integer("boundaries", BrockettSetup{}.boundaries, "decision boundaries eta (x_I is 2-D: at least n_I + 1)", 3),
        key_integer("controllers", BrockettSetup{}.controllers, "primitive controllers k, a multiple of 8", 1),
        key_real("offset_min", BrockettSetup{}.offset_min, "boundaries stay at least this far from the centre"),
        key_real("offset_max", BrockettSetup{}.offset_max,

@@ -339,7 +339,7 @@ HYBRIDLEARN_BUILT_IN_SYSTEM(scooter, 3) {
   static const SystemDescriptor d{
       "scooter",
       "the two-appendage scooting robot, simulated: servo angles x_I, reward +-xdot [m/s]",
-      {key_integer("boundaries", ScooterSetup{}.boundaries, "decision boundaries eta (>= 3)", 1),
+      {key_integer("boundaries", ScooterSetup{}.boundaries, "decision boundaries eta (x_I is 2-D: at least n_I + 1)", 3),
        key_choice("direction", {"forward", "backward"}, "forward", "reward +xdot (forward) or -xdot (backward)"),
        key_real("servo_rate", ScooterSetup{}.servo_rate, "servo rate w [rad/s]: controllers {-w, 0, w}^2 minus (0, 0)", 0,
                 ScooterParams{}.max_rate, true),

@@ -47,7 +47,9 @@ chmod 000 "$W/unreadable.csv" 2>/dev/null
 # ---- the table: name | expected text | arguments (@W@ = the work directory) ----
 table=$(cat <<'ROWS'
 k_not_multiple_of_8|--controllers: k must be a positive multiple of 8|train --controllers 30
-eta_too_small|--boundaries: Brockett's x_I is 2-D, so eta must be at least n_I + 1 = 3|train --boundaries 2
+eta_too_small|--boundaries: must be >= 3, got 2|train --boundaries 2
+flag_typo|did you mean --boundaries? (--bondaries is no flag of train)|train --bondaries 4
+no_subcommand|A subcommand is required|
 alpha_nan|--alpha: must be in (0, 1]|train --alpha nan
 alpha_inf|--alpha: must be in (0, 1]|train --alpha inf
 alpha_zero|--alpha: must be in (0, 1]|train --alpha 0
@@ -90,13 +92,13 @@ sweep_missing_config|/nonexistent.toml: cannot read the sweep configuration|swee
 sweep_empty_config|empty.toml: system.name: missing|sweep @W@/empty.toml --out @W@/x
 sweep_syntax|syntax.toml:1|sweep @W@/syntax.toml --out @W@/x
 sweep_binary|binary.toml:1|sweep @W@/binary.toml --out @W@/x
-sweep_typo|typo.toml:8: learner.alhpa: unknown key|sweep @W@/typo.toml --out @W@/x
+sweep_typo|typo.toml:8: learner.alhpa: unknown key (did you mean 'alpha'?)|sweep @W@/typo.toml --out @W@/x
 sweep_wrong_type|type.toml:7: learner.max_hits: expected an integer, got a string|sweep @W@/type.toml --out @W@/x
 sweep_nan|nan.toml:8: learner.alpha: must be in (0, 1]|sweep @W@/nan.toml --out @W@/x
 sweep_inf|inf.toml:8: learner.gamma: must be in [0, 1)|sweep @W@/inf.toml --out @W@/x
 sweep_negative|negative.toml:7: learner.max_hits: must be >= 1|sweep @W@/negative.toml --out @W@/x
 sweep_k|k.toml:6: system.controllers: k must be a positive multiple of 8|sweep @W@/k.toml --out @W@/x
-sweep_eta|eta.toml:6: system.boundaries: Brockett's x_I is 2-D|sweep @W@/eta.toml --out @W@/x
+sweep_eta|eta.toml:6: system.boundaries: must be >= 3, got 2|sweep @W@/eta.toml --out @W@/x
 sweep_unknown_system|system.toml:5: system.name: unknown system 'snake'|sweep @W@/system.toml --out @W@/x
 sweep_serpent_k|serpent_k.toml:7: system.controllers: k must be at least 2 N = 8|sweep @W@/serpent_k.toml --out @W@/x
 sweep_serpent_mass|serpent_mass.toml:7: system.mass: must be finite and > 0, got 0|sweep @W@/serpent_mass.toml --out @W@/x
@@ -144,6 +146,7 @@ while IFS='|' read -r name expect args; do
   if [ "$rc" -eq 0 ]; then why="exit 0"
   elif [ "$rc" -eq 124 ]; then why="hung (timeout)"
   elif [ "$rc" -ge 128 ]; then why="killed by signal $((rc - 128))"
+  elif [ "$rc" -ne 2 ]; then why="exit $rc, not 2 (bad input exits 2: docs/sweeps.md)"
   elif [[ "$out" != *"$expect"* ]]; then why="message lacks '$expect'"
   elif [[ "$out" == *"terminate called"* || "$out" == *"Aborted"* || "$out" == *"Segmentation"* ]]; then why="crash text"
   fi

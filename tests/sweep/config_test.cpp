@@ -159,7 +159,7 @@ INSTANTIATE_TEST_SUITE_P(
         BadConfig{"key of another system", "[system]\nname = \"brockett\"\nlinks = 5\n",
                   "bad.toml:3: system.links: unknown key for system 'brockett'"},
         BadConfig{"eta too small", "[system]\nname = \"brockett\"\nboundaries = 2\n",
-                  "bad.toml:3: system.boundaries: Brockett's x_I is 2-D, so eta must be at least n_I + 1 = 3"},
+                  "bad.toml:3: system.boundaries: must be >= 3, got 2"},
         BadConfig{"k not a multiple of 8", "[system]\nname = \"brockett\"\ncontrollers = 30\n",
                   "bad.toml:3: system.controllers: k must be a positive multiple of 8"},
         BadConfig{"serpent k < 2N", "[system]\nname = \"serpent\"\nlinks = 5\ncontrollers = 9\n",

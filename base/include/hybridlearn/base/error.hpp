@@ -3,6 +3,8 @@
 // and says why, so a user can fix the input without reading the code.
 #include <stdexcept>
 #include <string>
+#include <vector>
+#include <string_view>
 
 namespace hybridlearn {
 
@@ -46,5 +48,10 @@ class LearnerError : public ValidationError {
 // A number in a message, to `digits` significant digits (17: the double exactly, e.g. a time at
 // which a lane failed).
 std::string number_text(double v, int digits = 6);
+
+// The one of `names` closest to a misspelt `word` (edit distance, a swap of neighbours counting
+// one), when it is close enough to be a typo: at most 1 edit for words of up to 4 letters, else
+// 2; "" when none is, or when two are equally close.
+std::string nearest_name(std::string_view word, const std::vector<std::string>& names);
 
 }  // namespace hybridlearn
