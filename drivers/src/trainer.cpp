@@ -186,7 +186,7 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
       std::lock_guard<std::mutex> lock(progress_mutex);
       done += hi - lo;
       hits += h;
-      if (opt.on_chunk) opt.on_chunk(lo, hi, results.data() + lo);
+      if (opt.on_chunk) opt.on_chunk(lo, hi, results.data() + lo, restored_hits);
       if (opt.progress) opt.progress(done, src.count, hits);
     }
   };

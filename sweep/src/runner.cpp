@@ -204,7 +204,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       };
     else if (o.trace_sink)
       po.trace_for = [&](int j) { return o.trace_sink(idx[static_cast<std::size_t>(j)]); };
-    po.on_chunk = [&](int lo, int hi, const LaneResult* res) {
+    po.on_chunk = [&](int lo, int hi, const LaneResult* res, long restored_hits) {
       for (int j = lo; j < hi; ++j) {
         const int i = idx[static_cast<std::size_t>(j)];
         const SweepPoint& p = c.points[static_cast<std::size_t>(c.point_of(i))];
@@ -215,7 +215,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
         auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
         if (t != traces.end()) t->second->close();
       }
-      if (o.after_batch) o.after_batch();
+      if (o.after_batch) o.after_batch(restored_hits);
     };
     train_parallel(src, factory, po);
     if (o.cancel && o.cancel->load()) return;
@@ -350,7 +350,8 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     ro.snapshots = &snapshots;
     ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : c.snapshot_interval_s;
     ro.snapshot_now = o.snapshot_now;
-    ro.after_batch = [&] {
+    ro.after_batch = [&](long restored_hits) {
+      w.updates -= restored_hits;  // this call's updates: a resumed batch's restored hits were run before
       if (w.flush_if_due()) snapshots.prune(in_results);
     };
     run_learners(c, todo, ro, [&](int i, const std::string& row, const LaneResult& r) {

@@ -57,7 +57,15 @@ files=("$d"/snapshots/*.snap)
 snaps=${#files[@]}
 [ "$snaps" -ge 1 ] || { echo "SIGTERM: no snapshot written"; exit 1; }
 grep -q '"status": "interrupted"' "$d/manifest.json"
-"$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > /dev/null
+# The learning hits of the rows already written: the resume does not run them again.
+col=$(head -1 "$d/results.csv" | tr ',' '\n' | grep -n '^learning_hits$' | cut -d: -f1)
+done_hits=$(tail -n +2 "$d/results.csv" | cut -d, -f"$col" | awk '{s += $1} END {print s + 0}')
+"$hl" sweep "$cfg" --out "$d" --resume --quiet --threads 2 > "$d.txt"
 cmp "$work/full/results.csv" "$d/results.csv"
-echo "SIGTERM: exit 130, $snaps batch snapshots written at once, resumed run identical"
+# The resume counts only the updates it ran: not those its snapshots restored.
+resumed_updates=$(sed -n 's/.* \([0-9]*\) updates in .*/\1/p' "$d.txt")
+[ "$(( resumed_updates + done_hits ))" -lt "$updates" ] ||
+  { echo "SIGTERM: the resume reports $resumed_updates updates, $done_hits were in results.csv: restored ones counted as run"; exit 1; }
+echo "SIGTERM: exit 130, $snaps batch snapshots written at once, resumed run identical;" \
+     "it ran $resumed_updates of the $updates updates ($done_hits already in results.csv, the rest restored)"
 echo "snapshots: $mid of 5 kills mid-batch, all resumed runs identical; uninterrupted run ${full_s} ms, $rate updates/s per thread"

@@ -33,8 +33,9 @@ struct ParallelOptions {
   // Called after each chunk (from a worker thread, serialised): learners finished so far.
   std::function<void(int done, int total, long hits)> progress;
   // Called after each chunk (serialised, before `progress`) with the chunk's learners [lo, hi)
-  // and their results, so a caller can write them out as they finish.
-  std::function<void(int lo, int hi, const LaneResult* results)> on_chunk;
+  // and their results, so a caller can write them out as they finish; `restored_hits`: of their
+  // learning hits, those a resumed chunk had learned before its snapshot (0 otherwise).
+  std::function<void(int lo, int hi, const LaneResult* results, long restored_hits)> on_chunk;
   // Optional per-learner traces: a sink for learner i, or null. Overrides `trace` when set.
   std::function<TraceSink*(int learner)> trace_for;
   // Set (e.g. from a SIGINT handler) to start no further chunks; chunks already running finish

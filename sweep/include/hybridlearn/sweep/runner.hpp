@@ -91,7 +91,8 @@ struct RunOptions {
   SnapshotStore* snapshots = nullptr;           // in-flight snapshots of the running batches (null: none)
   // Called (serialised) after the rows of each batch: a writer that flushes here never writes
   // part of a batch's rows, so a batch's snapshot and its rows never disagree on disk.
-  std::function<void()> after_batch;
+  // `restored_hits`: of the batch's learning hits, those restored from its snapshot (not run now).
+  std::function<void(long restored_hits)> after_batch;
   double snapshot_interval_s = 0.0;
   const std::atomic<bool>* snapshot_now = nullptr;  // without `snapshots`: stop the running batches
 };
