@@ -187,7 +187,11 @@ py::object sweep(const py::object& config, const py::object& out, bool resume, i
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
-  return read_rows(c, s.dir, frame);
+  py::object rows = read_rows(c, s.dir, frame);
+  // A temporary directory of a finished sweep holds nothing the rows do not: gone. (An interrupted
+  // one stays, named in the error, for resume=True.)
+  if (out.is_none()) py::module_::import("shutil").attr("rmtree")(so.out_dir);
+  return rows;
 }
 
 // simulate(): the segment ends of a replayed controller sequence as numpy arrays.

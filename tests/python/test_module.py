@@ -68,6 +68,14 @@ def test_sweep_from_a_dict_equals_the_toml_file(tmp_path):
     assert len(a) == 6 and set(a["learner.mode"]) == {"value", "oriented"}
 
 
+def test_sweep_without_out_leaves_no_temporary_directory(tmp_path, monkeypatch):
+    import tempfile
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    rows = hl.sweep({"trials": 2, "system": {"name": "brockett"}, "learner": {"max_hits": 500}})
+    assert len(rows) == 2
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_bad_key_value_and_type_name_the_key():
     with pytest.raises(ValueError, match="alpah"):
         hl.train(alpah=0.5)
