@@ -33,6 +33,23 @@ PAPER_FIG5_UPDATES = 8e4
 
 # ---- reading ---------------------------------------------------------------------------------
 
+def log_axis_labels(ax, axis="y"):
+    """A log axis labelled at 1, 2 and 5 times the powers of ten (matplotlib's default labels only
+    the powers, which left one label on a short range)."""
+    a = ax.yaxis if axis == "y" else ax.xaxis
+    a.set_major_locator(matplotlib.ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    a.set_major_formatter(matplotlib.ticker.FuncFormatter(lambda v, _: f"{v:g}"))
+    a.set_minor_formatter(matplotlib.ticker.NullFormatter())
+
+
+def boxplot_legend_handles():
+    """Legend entries for what a boxplot with showmeans draws."""
+    from matplotlib.lines import Line2D
+    return [Line2D([], [], color="tab:orange", label="median (box: quartiles)"),
+            Line2D([], [], marker="^", ls="", color="tab:green", label="mean"),
+            Line2D([], [], marker="o", ls="", mfc="none", color="k", label="outlier (> 1.5 IQR)")]
+
+
 def read_results(d):
     with open(os.path.join(d, "results.csv"), newline="") as f:
         return list(csv.DictReader(f))
@@ -120,8 +137,8 @@ def table1(d, figdir, tables):
     tables.append(("Table I (Brockett, " + str(len(rows)) + " learners, " + str(failed) + " failed)", lines))
 
     # A figure of the same numbers: % of the sinusoid per learner, and iterations of the converged.
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
-    labels = [f"{m}\nη={e}, k={k}" for m, e, k, _, _ in stats]
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(13, 4.6))
+    labels = [f"{m}\n{e} / {k}" for m, e, k, _, _ in stats]  # mode, then η / k
     a1.boxplot([s[3] for s in stats], labels=labels, showmeans=True)
     for i, (_, e, k, _, _) in enumerate(stats, start=1):
         if (e, k) in PAPER_TABLE1:
@@ -133,18 +150,24 @@ def table1(d, figdir, tables):
             a1.errorbar(i - 0.3, c[0], yerr=c[1], fmt="D", color="tab:gray", ms=4, capsize=3,
                         label="policy-class ceiling" if i == 1 else None)
     a1.set_ylabel("% of the sinusoid (12)")
+    a1.set_xlabel("learner mode, η / k")
     a1.set_title("greedy long-run rate")
-    a1.legend(fontsize=8, loc="lower right")
+    handles, _ = a1.get_legend_handles_labels()
+    a1.legend(handles=handles + boxplot_legend_handles(), fontsize=7, loc="lower right")
+    a1.tick_params(axis="x", labelsize=8)
     conv_sets = [(lab, s[4]) for lab, s in zip(labels, stats) if s[4]]
     if conv_sets:
         a2.boxplot([c for _, c in conv_sets], labels=[lab for lab, _ in conv_sets], showmeans=True)
         for i, (lab, _) in enumerate(conv_sets, start=1):
-            e, k = [s for s in stats if f"{s[0]}\nη={s[1]}, k={s[2]}" == lab][0][1:3]
+            e, k = [s for s in stats if f"{s[0]}\n{s[1]} / {s[2]}" == lab][0][1:3]
             if (e, k) in PAPER_TABLE1:
                 a2.plot(i + 0.3, PAPER_TABLE1[(e, k)][0], "s", color="tab:red",
                         label="paper (mean)" if i == 1 else None)
         a2.set_yscale("log")
+        log_axis_labels(a2)
         a2.legend(fontsize=8, loc="upper left")
+        a2.tick_params(axis="x", labelsize=8)
+    a2.set_xlabel("learner mode, η / k")
     a2.set_ylabel("iterations to convergence")
     a2.set_title("converged learners only")
     fig.tight_layout()
@@ -169,7 +192,7 @@ def fig3(d, figdir, tables):
     g = {c: [tr[c][i] for i in learn] for c in cols}
     t = floats(g["t"])
     explore = [x == "1" for x in g["explore"]]
-    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, ax = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
     # Under a constant controller x_I moves on a line and dx_E/dt is constant: lines between hits are exact.
     ax[0].plot(t, floats(g["x_I1"]), color="navy", lw=0.8, label="$x_{I1}$")
     ax[0].plot(t, floats(g["x_I2"]), color="yellowgreen", lw=0.8, label="$x_{I2}$")
@@ -181,18 +204,22 @@ def fig3(d, figdir, tables):
     ax1r.step(t, floats(g["reward"]), where="pre", color="deepskyblue", lw=0.6, label="R (segment mean)")
     ax1r.set_ylabel("R")
     ax[1].set_ylabel("$x_E$")
-    ax[2].step(t, floats(g["xi"]), where="post", color="mediumvioletred", lw=0.7, label="ξ (controller)")
-    ax2r = ax[2].twinx()
-    ax2r.step(t, floats(g["beta"]), where="post", color="goldenrod", lw=0.9, label="β (boundary)")
+    # One dot per segment (its controller, the boundary it started from), each in a panel of its
+    # own: drawn as steps on one panel the two hid each other.
+    ax[2].plot(t, floats(g["xi"]), ".", color="mediumvioletred", ms=2.5, label="ξ (controller of the segment)")
     ax[2].set_ylabel("ξ")
-    ax2r.set_ylabel("β")
+    ax[3].plot(t, floats(g["beta"]), ".", color="goldenrod", ms=2.5, label="β (boundary state of the decision)")
+    ax[3].set_ylabel("β")
+    betas = sorted({int(float(b)) for b in g["beta"]})
+    ax[3].set_yticks(betas)
+    ax[3].set_ylim(betas[0] - 0.5, betas[-1] + 1.0)  # room above the top row for the legend
     # A value that has not changed over the window has variance 0 (or round-off): clip to a floor.
     floor = sigma_th2 * 1e-4
-    ax[3].semilogy(t, [max(v, floor) for v in floats(g["sigma2"])], color="indigo", lw=0.8,
+    ax[4].semilogy(t, [max(v, floor) for v in floats(g["sigma2"])], color="indigo", lw=0.8,
                    label="σ²(β) at the decision")
-    ax[3].axhline(sigma_th2, color="k", lw=1.0, label=f"σ_th² = {sigma_th2:.2e}")
-    ax[3].set_ylabel("σ²")
-    ax[3].set_xlabel("time")
+    ax[4].axhline(sigma_th2, color="k", lw=1.0, label=f"σ_th² = {sigma_th2:.2e}")
+    ax[4].set_ylabel("σ²")
+    ax[4].set_xlabel("time")
     for a in ax:
         # Explore (red) / exploit (green) marks in a strip added below the data of every panel.
         lo, hi = a.get_ylim()
@@ -210,17 +237,17 @@ def fig3(d, figdir, tables):
         if conv:
             tc = t[min(conv, len(t)) - 1]
             a.axvline(tc, color="gray", ls=":", lw=1.0)
-    for a in (ax1r, ax2r):  # the right-hand axes leave the same strip free
+    for a in (ax1r,):  # the right-hand axis leaves the same strip free
         lo, hi = a.get_ylim()
         a.set_ylim(lo - 0.1 * (hi - lo), hi)
     h0, l0 = ax[1].get_legend_handles_labels()
     h1, l1 = ax1r.get_legend_handles_labels()
     ax[1].legend(h0[:1] + h1, l0[:1] + l1, fontsize=7, loc="upper left")
-    h0, l0 = ax[2].get_legend_handles_labels()
-    h1, l1 = ax2r.get_legend_handles_labels()
-    ax[2].legend(h0[:1] + h1, l0[:1] + l1, fontsize=7, loc="upper left")
+    for a in (ax[2], ax[3]):
+        h, lab = a.get_legend_handles_labels()
+        a.legend(h[:1], lab[:1], fontsize=7, loc="upper right", markerscale=3)
     ax[0].legend(fontsize=7, loc="upper left", ncol=4)
-    ax[3].legend(fontsize=7, loc="upper right", ncol=4)
+    ax[4].legend(fontsize=7, loc="upper right", ncol=4)
     title = (f"Brockett, η=4, k=32, seed {r0['seed']}: converged after {conv} iterations (dotted line), "
              f"greedy rate {float(r0['pct_reference']):.1f} % of the sinusoid" if conv else
              "Brockett: not converged")
@@ -344,10 +371,11 @@ def serpent_sweep(d, figdir, tables):
     a1.set_title("learned gait (frozen greedy evaluation)", fontsize=9)
     a2.plot(ns, costs, "o-", color="tab:red")
     a2.set_yscale("log")
-    a2.yaxis.set_major_formatter(matplotlib.ticker.ScalarFormatter())
-    a2.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
-    for n, c in zip(ns, costs):
-        a2.annotate(f"{c:.1f} s", (n, c), textcoords="offset points", xytext=(6, 4), fontsize=8)
+    log_axis_labels(a2)
+    a2.margins(x=0.08, y=0.12)  # room for the last point's label
+    for i, (n, c) in enumerate(zip(ns, costs)):
+        last = i == len(ns) - 1  # labelled on its left, inside the axes
+        a2.annotate(f"{c:.1f} s", (n, c), textcoords="offset points", xytext=(-30 if last else 6, 4), fontsize=8)
     a2.set_ylabel("wall s per learner (batch wall ÷ lanes)")
     hits = statistics.fmean(int(r["learning_hits"]) for r in rows)
     a2.set_title(f"cost per learner ({hits:.0f} learning hits on average, one thread)", fontsize=9)

@@ -37,7 +37,7 @@ def main():
     a = ap.parse_args()
     fw, bw = read(a.forward), read(a.backward)
 
-    fig, (top, bot) = plt.subplots(2, 1, figsize=(7, 6), dpi=72)
+    fig, (top, bot) = plt.subplots(2, 1, figsize=(9, 7), dpi=100)
     n = [i for i, (t, e) in enumerate(zip(fw["t"], fw["eval"])) if not e and t <= a.learn_window]
     top.plot([fw["t"][i] for i in n], [fw["x"][i] for i in n], "-+", color="navy", ms=4, lw=1, label="position")
     lo, hi = min(fw["x"][i] for i in n), max(fw["x"][i] for i in n)
