@@ -42,7 +42,15 @@ void add_robot_options(CLI::App& sub, RobotOptions& o) {
   sub.add_option("--state", o.state, "Save the learner's state here on error, on Ctrl-C and at the end");
   sub.add_option("--resume", o.resume, "Continue from a state saved by --state (same --seed and set-up options)");
   sub.add_option("--trace", o.trace, "Write one CSV row per boundary hit to this file");
-  o.flags.add(sub, "learner", learner_key_specs());
+  // The learner's keys with the robot's own defaults in their help (not train's).
+  const LearnerParams robot_defaults = resolve_learner_params("value", robot::robot_learner_params, {});
+  std::vector<KeySpec> keys;
+  for (const LearnerKey& k : learner_keys()) {
+    KeySpec spec = k.spec;
+    spec.default_text = k.get ? display_text(k.get(robot_defaults)) : "value";
+    keys.push_back(std::move(spec));
+  }
+  o.flags.add(sub, "learner", keys);
 }
 
 namespace {

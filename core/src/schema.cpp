@@ -206,7 +206,9 @@ std::string markdown_table(const std::vector<KeySpec>& keys, std::string_view se
     if (range.rfind("must be ", 0) == 0) range = range.substr(8);
     if (range.rfind("one of ", 0) == 0) range = range.substr(7);
     static const char* const words[] = {"integer", "real", "boolean", "string"};
-    s += "| `" + path + "` | " + words[static_cast<int>(k.type)] + " | " +
+    static const char* const plurals[] = {"integers", "reals", "booleans", "strings"};
+    const std::string type = k.array ? std::string("array of ") + plurals[static_cast<int>(k.type)] : words[static_cast<int>(k.type)];
+    s += "| `" + path + "` | " + type + " | " +
          default_display(k) + " | " + range + " | " + k.doc + " |\n";
   }
   return s;

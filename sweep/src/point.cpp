@@ -209,6 +209,7 @@ const std::vector<KeySpec>& sweep_output_keys() {
   static const std::vector<KeySpec> keys = [] {
     KeySpec traces{"traces", KeyType::integer, 0, 2147483647.0};
     traces.default_text = "[]";
+    traces.array = true;
     traces.doc = "an array of learner indices whose per-hit trace is written (traces/learner-<i>.csv)";
     return std::vector<KeySpec>{traces,
                                 key_bool("wall_time", true, "write the wall_s column (false: results.csv is "

@@ -33,6 +33,7 @@ struct KeySpec {
   std::string default_text{};          // the default as the docs state it ("0.75", "21 x links"); empty: default_value
   std::string doc{};                   // one line
   std::vector<std::string> aliases{};  // further CLI spellings kept for old command lines ("post-hits")
+  bool array = false;                  // an array of such values (output.traces); the range is each element's
 };
 
 // Short constructors for tables of keys with a fixed default.
