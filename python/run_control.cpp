@@ -52,6 +52,12 @@ void run_interruptible(const std::function<void()>& work, std::atomic<bool>& sto
     });
   }
   std::exception_ptr raised;  // from a poll: Ctrl-C, or the progress callback
+  int reported = -1;            // the callback hears each count once, not every 50 ms
+  auto report_if_new = [&] {
+    const int d = progress.done.load();
+    if (report && d != reported) report(d, progress.total);
+    reported = d;
+  };
   while (true) {
     bool finished = false;
     {
@@ -62,7 +68,7 @@ void run_interruptible(const std::function<void()>& work, std::atomic<bool>& sto
     if (raised) continue;  // stopping: wait for the work to wind down
     try {
       if (PyErr_CheckSignals() != 0) throw py::error_already_set();
-      if (report) report(progress.done.load(), progress.total);
+      report_if_new();
     } catch (...) {
       raised = std::current_exception();
       stop = true;
@@ -71,7 +77,7 @@ void run_interruptible(const std::function<void()>& work, std::atomic<bool>& sto
   done.get();
   if (raised) std::rethrow_exception(raised);
   if (failure) std::rethrow_exception(failure);
-  if (report) report(progress.done.load(), progress.total);
+  report_if_new();
 }
 
 }  // namespace hybridlearn::python

@@ -139,7 +139,7 @@ def test_progress_callback_counts_up_to_the_total():
     seen = []
     hl.train(trials=12, batch=2, threads=1, progress=lambda done, total: seen.append((done, total)))
     assert seen and seen[-1] == (12, 12)
-    assert all(a[0] <= b[0] for a, b in zip(seen, seen[1:]))
+    assert all(a[0] < b[0] for a, b in zip(seen, seen[1:]))  # each count once, rising
 
 
 def interrupt_after(seconds):
