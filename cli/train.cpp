@@ -8,6 +8,8 @@
 #include <cstdlib>
 #include <fstream>
 
+#include <unistd.h>
+
 #include "hybridlearn/base/error.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/sweep/runner.hpp"
@@ -185,6 +187,32 @@ void add_problem_options(CLI::App& sub, TrainOptions& o) {
   o.flags.add(sub, "integrator", integrator_keys());
 }
 
+namespace {
+// "train: 5/16 learners done, 12 s" on stderr as learners finish, for runs of more than one:
+// redrawn in place (at most once a second) on a terminal, a line every 10 s otherwise.
+class TrainProgress {
+ public:
+  explicit TrainProgress(int total) : total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
+  void learner_done(double elapsed_s) {
+    ++done_;
+    if (total_ < 2 || elapsed_s - last_ < (tty_ ? 1.0 : 10.0)) return;
+    last_ = elapsed_s;
+    std::fprintf(stderr, tty_ ? "\rtrain: %d/%d learners done, %.0f s   " : "train: %d/%d learners done, %.0f s\n", done_,
+                 total_, elapsed_s);
+    shown_ = true;
+    std::fflush(stderr);
+  }
+  void finish() const {
+    if (shown_ && tty_) std::fputc('\n', stderr);
+  }
+
+ private:
+  int total_, done_ = 0;
+  bool tty_, shown_ = false;
+  double last_ = 0.0;
+};
+}  // namespace
+
 void add_train_options(CLI::App& sub, TrainOptions& o) {
   add_problem_options(sub, o);
   sub.add_flag("--list-trials", o.list_trials, "Print every trial's line (by default only up to 20 trials)");
@@ -212,23 +240,28 @@ int run_train(const TrainOptions& o) {
   ro.threads = o.threads;
   ro.trace_file = o.trace;
   ro.trace_culprit = "--trace";
-  const auto t0 = std::chrono::steady_clock::now();
-  run_learners(c, all, ro, [&](int i, const std::string& row, const LaneResult& r) {
-    results[static_cast<std::size_t>(i)] = r;
-    rows[static_cast<std::size_t>(i)] = row;
-  });
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  if (!o.results.empty()) write_results(o.results, c, rows);
-  const LearnerParams& p = pt.params;
-  if (!o.evaluations.empty()) write_evaluations(o.evaluations, p, results);
-
+  // The header first, so that a long run says what it runs before it ends.
   const std::string system = to_string(pt.settings.at("system.name").value);
   const std::string& mode = pt.mode;
+  const LearnerParams& p = pt.params;
   std::printf("hybridlearn train: system=%s %s mode=%s (exploration=%s, boundary-step=%s, reward=%s) "
               "integrator=%s seed=%llu trials=%d\n",
               system.c_str(), pt.summary.c_str(), mode.c_str(), std::string(to_string(p.exploration)).c_str(),
               std::string(to_string(p.step)).c_str(), std::string(to_string(p.reward)).c_str(), pt.integrator.name.c_str(),
               static_cast<unsigned long long>(c.seed), c.trials);
+  std::fflush(stdout);
+  const auto t0 = std::chrono::steady_clock::now();
+  TrainProgress progress(c.trials);
+  run_learners(c, all, ro, [&](int i, const std::string& row, const LaneResult& r) {
+    results[static_cast<std::size_t>(i)] = r;
+    rows[static_cast<std::size_t>(i)] = row;
+    progress.learner_done(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  });
+  progress.finish();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!o.results.empty()) write_results(o.results, c, rows);
+  if (!o.evaluations.empty()) write_evaluations(o.evaluations, p, results);
+
   const std::vector<ReferenceRate> refs = pt.system->references();
   const RateDisplay& rd = pt.rate_display;
   Tally t;
