@@ -1,15 +1,17 @@
 #include "schema_flags.hpp"
 
+#include <set>
+
 #include "hybridlearn/base/error.hpp"
 
 namespace hybridlearn::cli {
 namespace {
 
-std::string help_of(const KeySpec& k, const std::string& note) {
+std::string help_of(const KeySpec& k, const std::string& note, bool show_range) {
   std::string h = k.doc;
   const std::string def = default_display(k);
   if (!def.empty()) h += " (default " + def + ")";
-  if (const std::string r = range_text(k); !r.empty()) h += "; " + r;
+  if (const std::string r = range_text(k); show_range && !r.empty()) h += "; " + r;
   return h + note;
 }
 
@@ -26,7 +28,8 @@ const char* type_name_of(const KeySpec& k) {
 
 }  // namespace
 
-void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note) {
+void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note,
+                      bool show_range) {
   for (const KeySpec& k : keys) {
     const std::string path = section + "." + k.name;
     if (entries_.count(path)) continue;
@@ -35,16 +38,26 @@ void SchemaFlags::add(CLI::App& app, const std::string& section, const std::vect
     Entry& e = entries_[path];
     e.section = section;
     e.spec = k;
-    e.option = app.add_option(names, e.text, help_of(k, note))->type_name(type_name_of(k));
+    e.option = app.add_option(names, e.text, help_of(k, note, show_range))->type_name(type_name_of(k));
   }
 }
 
 void SchemaFlags::add_system_keys(CLI::App& app) {
   std::map<std::string, std::string> systems_of;  // key -> "brockett, scooter"
+  std::map<std::string, std::string> ranges_of;   // key -> "serpent: must be in (0, 1]; scooter: ..."
+  std::map<std::string, std::set<std::string>> distinct;  // key -> its ranges over the systems
   for (const auto& d : system_registry())
-    for (const auto& k : d.keys) systems_of[k.name] += (systems_of[k.name].empty() ? "" : ", ") + d.name;
+    for (const auto& k : d.keys) {
+      systems_of[k.name] += (systems_of[k.name].empty() ? "" : ", ") + d.name;
+      ranges_of[k.name] += (ranges_of[k.name].empty() ? "" : "; ") + d.name + ": " + range_text(k);
+      distinct[k.name].insert(range_text(k));
+    }
   for (const auto& d : system_registry())
-    for (const auto& k : d.keys) add(app, "system", {k}, " [" + systems_of[k.name] + "]");
+    for (const auto& k : d.keys) {
+      // One flag for all the systems: where they bound the key differently, each range by name.
+      const bool one_range = distinct[k.name].size() == 1;
+      add(app, "system", {k}, " [" + (one_range ? systems_of[k.name] : ranges_of[k.name]) + "]", one_range);
+    }
 }
 
 Settings SchemaFlags::given() const {

@@ -16,7 +16,9 @@ class SchemaFlags {
  public:
   // One flag per key of `keys` in `section` (a key already added, e.g. "boundaries" of two
   // systems, gets one flag whose help names both). `note` is appended to each help line.
-  void add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note = "");
+  // show_range false: the range is left to `note` (system keys whose systems bound them differently).
+  void add(CLI::App& app, const std::string& section, const std::vector<KeySpec>& keys, const std::string& note = "",
+           bool show_range = true);
   // Every system's keys, for --system X: the help says which systems have each key.
   void add_system_keys(CLI::App& app);
   // The flags given on the command line, parsed by their KeySpec (throws ValidationError naming the flag).

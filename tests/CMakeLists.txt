@@ -66,6 +66,10 @@ cli_fails(too_few_boundaries "--boundaries: must be >= 3, got 2" train --boundar
 cli_fails(nan_alpha "--alpha: must be in \\(0, 1\\]" train --alpha nan)
 cli_fails(gamma_out_of_range "--gamma: must be in \\[0, 1\\)" train --gamma 1)
 cli_fails(unknown_mode "--mode" train --mode greedy)
+# --help tells the truth: typed values, and each system's range where systems bound a key differently.
+cli_test(help_types "--trials INT=1.*--alpha FLOAT" train --help)
+cli_test(help_ranges "offset-min-fraction FLOAT[^\n]*serpent: must be in \\(0, 1\\]; scooter: must be in \\(0, 1\\)" train --help)
+cli_test(help_robot_defaults "--max-hits INT[^\n]*default 2000" robot --help)
 cli_fails(unknown_flag "--bogus" train --bogus 1)
 cli_fails(non_numeric "--seed" train --seed banana)
 # Learner seeds in results.csv go up to 2^64 - 1, and `train --seed S` reruns learner S.
