@@ -126,10 +126,10 @@ LearnerBatch::LearnerBatch(const LearnerBatch& src, std::span<const int> lanes)
   for (int l : lanes) params_.push_back(src.params(l));
   allocate_buffers();
   results.assign(static_cast<std::size_t>(lanes_), LaneResult{});
+  const BatchShape& s = shape_;  // the lists' `rows` expressions read it
   for (int c = 0; c < lanes_; ++c) {
     const int l = lanes[static_cast<std::size_t>(c)];
     results[static_cast<std::size_t>(c)] = src.results[static_cast<std::size_t>(l)];
-    const BatchShape& s = shape_;
 #define HYBRIDLEARN_COPY_LANE(name, type, rows, init, role, doc) \
   copy_lane(name, stride_, c, src.name, src.stride_, l, static_cast<std::size_t>(rows), false);
 #define HYBRIDLEARN_COPY_LANE_MAJOR(name, type, rows, init, role, doc) \
@@ -377,13 +377,8 @@ bool face_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* 
   return any;
 }
 
-bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
-                        bool or_along) {
-  if (!or_along) return face_controllers(b, lane, face, bits, nullptr, bits_stride);
-  face_controllers(b, lane, face, bits, bits, bits_stride);  // away includes inward: one set
-  for (int w = 0; w < b.shape().words(); ++w)
-    if (bits[static_cast<std::size_t>(w) * bits_stride]) return true;
-  return false;
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride) {
+  return face_controllers(b, lane, face, bits, nullptr, bits_stride);
 }
 
 // The lane's flight_recip block and flight_exact bits (core/flights.hpp): reciprocals only where

@@ -36,6 +36,35 @@ struct alignas(64) Acc {
   double fx[kBlock], fy[kBlock], ms[kBlock];
 };
 
+// The squared norm the isotropic and prose readings take the root of (the others need none).
+template <SerpentDrag D>
+inline double drag_norm2(double px, double py) {
+  if constexpr (D == SerpentDrag::prose) return fmadd(px, px, fmadd(py, py, kEps2));
+  return fmadd(px, px, py * py);
+}
+
+// One link's fin drag (13) added to the force (fx, fy): its joint's velocity (px, py), its rate
+// phid, nrm = sqrt(drag_norm2) where the reading needs it. The one statement of each reading, for
+// the lane-block kernel and the one-lane kernel alike.
+template <SerpentDrag D>
+inline void add_drag(double cc, double px, double py, double phid, double nrm, double& fx, double& fy) {
+  if constexpr (D == SerpentDrag::componentwise) {
+    fx = fmadd(-cc, px * std::abs(px), fx);
+    fy = fmadd(-cc, py * std::abs(py), fy);
+  } else if constexpr (D == SerpentDrag::isotropic) {
+    const double g = cc * nrm;
+    fx = fmadd(-g, px, fx);
+    fy = fmadd(-g, py, fy);
+  } else if constexpr (D == SerpentDrag::prose) {
+    const double g = (cc * (phid * phid)) / nrm;
+    fx = fmadd(-g, px, fx);
+    fy = fmadd(-g, py, fy);
+  } else {
+    fx = fmadd(-cc, px * px, fx);
+    fy = fmadd(-cc, py * py, fy);
+  }
+}
+
 // One link for 8 lanes; th, ui, li, mi, ci point at 8 consecutive values (a row of the batch or a
 // gathered copy: the arithmetic is the same either way, so the results are too).
 template <SerpentDrag D>
@@ -57,8 +86,7 @@ inline void link_step(Acc& a, const double* __restrict th, const double* __restr
     py[l] = fmadd(hw, c, a.vy[l]);
     a.vx[l] = fmadd(-w, s, a.vx[l]);
     a.vy[l] = fmadd(w, c, a.vy[l]);
-    if constexpr (D == SerpentDrag::isotropic) nrm[l] = fmadd(px[l], px[l], py[l] * py[l]);
-    if constexpr (D == SerpentDrag::prose) nrm[l] = fmadd(px[l], px[l], fmadd(py[l], py[l], kEps2));
+    if constexpr (kNorm) nrm[l] = drag_norm2<D>(px[l], py[l]);
   }
   // sqrt in a loop of its own: unless built with -fno-math-errno, GCC keeps a call to libm's sqrt
   // (for errno) beside the instruction, and a loop with a call does not vectorise. This way only
@@ -69,22 +97,7 @@ inline void link_step(Acc& a, const double* __restrict th, const double* __restr
   }
 #pragma omp simd
   for (int l = 0; l < kBlock; ++l) {
-    const double cc = ci[l];
-    if constexpr (D == SerpentDrag::componentwise) {
-      a.fx[l] = fmadd(-cc, px[l] * std::abs(px[l]), a.fx[l]);
-      a.fy[l] = fmadd(-cc, py[l] * std::abs(py[l]), a.fy[l]);
-    } else if constexpr (D == SerpentDrag::isotropic) {
-      const double g = cc * nrm[l];
-      a.fx[l] = fmadd(-g, px[l], a.fx[l]);
-      a.fy[l] = fmadd(-g, py[l], a.fy[l]);
-    } else if constexpr (D == SerpentDrag::prose) {
-      const double g = (cc * (a.phid[l] * a.phid[l])) / nrm[l];
-      a.fx[l] = fmadd(-g, px[l], a.fx[l]);
-      a.fy[l] = fmadd(-g, py[l], a.fy[l]);
-    } else {
-      a.fx[l] = fmadd(-cc, px[l] * px[l], a.fx[l]);
-      a.fy[l] = fmadd(-cc, py[l] * py[l], a.fy[l]);
-    }
+    add_drag<D>(ci[l], px[l], py[l], a.phid[l], kNorm ? nrm[l] : 0.0, a.fx[l], a.fy[l]);
     a.ms[l] = a.ms[l] + mi[l];
   }
 }
@@ -195,21 +208,8 @@ void one_lane(int N, int S, const double* __restrict x, const double* __restrict
       const double py = fmadd(hw, cs[j], vy);
       vx = fmadd(-w, sn[j], vx);
       vy = fmadd(w, cs[j], vy);
-      if constexpr (D == SerpentDrag::componentwise) {
-        fx = fmadd(-cc, px * std::abs(px), fx);
-        fy = fmadd(-cc, py * std::abs(py), fy);
-      } else if constexpr (D == SerpentDrag::isotropic) {
-        const double g = cc * std::sqrt(fmadd(px, px, py * py));
-        fx = fmadd(-g, px, fx);
-        fy = fmadd(-g, py, fy);
-      } else if constexpr (D == SerpentDrag::prose) {
-        const double g = (cc * (pd[j] * pd[j])) / std::sqrt(fmadd(px, px, fmadd(py, py, kEps2)));
-        fx = fmadd(-g, px, fx);
-        fy = fmadd(-g, py, fy);
-      } else {
-        fx = fmadd(-cc, px * px, fx);
-        fy = fmadd(-cc, py * py, fy);
-      }
+      constexpr bool kNorm = D == SerpentDrag::isotropic || D == SerpentDrag::prose;
+      add_drag<D>(cc, px, py, pd[j], kNorm ? std::sqrt(drag_norm2<D>(px, py)) : 0.0, fx, fy);
       ms = ms + mi;
     }
   }
@@ -221,7 +221,7 @@ void one_lane(int N, int S, const double* __restrict x, const double* __restrict
   dx[at(N + 4, S, lane)] = xd;
 }
 
-// A tail of at most this many lanes runs lane by lane (one_lane), a longer one as a gathered block.
+// A tail of at most this many lanes runs lane by lane (one_lane); a longer one as a block.
 constexpr int kOneLaneTail = 1;
 
 // The tail of lanes - full < 8 lanes: lane by lane when it is one lane; as a full block when the

@@ -133,7 +133,7 @@ enum class BufferRole : std::uint8_t { param, state, stat, cache };
 #define HYBRIDLEARN_LANE_MAJOR_BUFFERS(X)                                                                     \
   X(controllers, double, s.k * s.n_input, 0.0, state, "(k*m) [xi*m + j] = u_xi(j); ctrl_at")                          \
   /* filled for f_I = u with axis-aligned faces only (core/flights.hpp) */                                   \
-  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m, lane-major) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
+  X(flight_recip, float, s.k * s.n_input, 0.0f, cache, "(k*m) [j*k + a] = 1/u_a(j), NaN if u_a(j) = 0 or outside 1e+-30") \
   X(q, double, s.pairs(), 0.0, state, "((eta+1)*k) Q(s, a); written only by set_q")                          \
   X(q_hist, double, s.pairs() * s.window, 0.0, state, "((eta+1)*k*window) ring of recent Q(s,a) values")     \
   X(q_count, std::int32_t, s.pairs(), 0, state, "((eta+1)*k) updates of each pair")                          \
@@ -304,11 +304,9 @@ class LearnerBatch {
 // (of `words` words at bits[w * bits_stride]) when controller a points into D-bar at face i,
 // d_i . u_a < 0 (condition (3)); controller a's inputs are rows a*m .. a*m + n_I - 1. Returns
 // whether any controller does.
-// or_along: also those along the face (d_i.u_a = 0), which never bring the state nearer to it.
-bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride,
-                        bool or_along = false);
-// Both sets of face i in one pass over the controllers: `inward` (d_i.u_a < 0) and, when `away`
-// is not null, `away` (d_i.u_a <= 0). Returns whether any controller is inward.
+bool inward_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* bits, std::size_t bits_stride);
+// The same set and, when `away` is not null, in the same pass the controllers along the face or
+// inward (d_i.u_a <= 0: they never bring the state nearer to it). Returns whether any is inward.
 bool face_controllers(const LearnerBatch& b, int lane, int face, std::uint64_t* inward, std::uint64_t* away,
                       std::size_t bits_stride);
 
