@@ -5,6 +5,10 @@ option(HYBRIDLEARN_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(HYBRIDLEARN_BUILD_BENCH "Build the Google Benchmark suite" ON)
 option(HYBRIDLEARN_FUZZ "Build the libFuzzer targets in tests/fuzz (needs clang)" OFF)
 option(HYBRIDLEARN_NATIVE "Compile everything for this machine's instruction set (-march=native)" OFF)
+# The sanitizer and fuzz presets: each layer and the CLI compiled as a few unity files, since
+# instrumented template code dominates their build (docs/reliability.md, "CI time"). The release
+# build, the one benchmarked, compiles file by file.
+option(HYBRIDLEARN_UNITY "Unity-build the libraries and the CLI (sanitizer presets)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -58,7 +62,7 @@ function(hybridlearn_layer name dir)
   target_link_libraries(hybridlearn_${name} PUBLIC ${L_PUBLIC}
                         PRIVATE ${L_PRIVATE} $<BUILD_INTERFACE:hybridlearn_warnings>)  # warnings: not exported
   target_compile_options(hybridlearn_${name} PRIVATE -fopenmp-simd -ffp-contract=off -fno-math-errno)
-  set_target_properties(hybridlearn_${name} PROPERTIES EXPORT_NAME ${name})
+  set_target_properties(hybridlearn_${name} PROPERTIES EXPORT_NAME ${name} UNITY_BUILD ${HYBRIDLEARN_UNITY})
 endfunction()
 
 hybridlearn_layer(base base SOURCES base/src/error.cpp base/src/simd_target.cpp)
@@ -187,7 +191,8 @@ set_source_files_properties(sweep/src/runner.cpp cli/main.cpp PROPERTIES COMPILE
 
 add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp
                               cli/sweep.cpp cli/train.cpp cli/search.cpp)
-set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})
+set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
+                                                 UNITY_BUILD ${HYBRIDLEARN_UNITY})
 target_link_libraries(hybridlearn_cli PRIVATE hybridlearn_sweep hybridlearn_robot CLI11::CLI11 hybridlearn_warnings)
 # CLI11 is header-only and heavy: parsed once for the eight cli/*.cpp, not in each.
 target_precompile_headers(hybridlearn_cli PRIVATE <CLI/CLI.hpp>)

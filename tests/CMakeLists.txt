@@ -2,6 +2,10 @@ find_package(GTest REQUIRED)
 include(GoogleTest)
 # Each system's test is found, not listed (a new system: its source, header and test only).
 file(GLOB system_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/systems/*_test.cpp)
+# Extra flags for the test programs only (the asan preset trims two UBSan checks there: see
+# docs/reliability.md, "CI time"); the libraries they test keep every check.
+set(HYBRIDLEARN_TEST_CXX_FLAGS "" CACHE STRING "Extra compiler flags for the test programs")
+separate_arguments(hybridlearn_test_flags UNIX_COMMAND "${HYBRIDLEARN_TEST_CXX_FLAGS}")
 add_executable(hybridlearn_tests ${system_tests}
   core/batch_test.cpp
   core/boundary_set_test.cpp
@@ -42,6 +46,7 @@ target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
 target_precompile_headers(hybridlearn_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <vector> <string>)
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
                       SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
+target_compile_options(hybridlearn_tests PRIVATE ${hybridlearn_test_flags})
 gtest_discover_tests(hybridlearn_tests DISCOVERY_TIMEOUT 60)
 
 # The command line: bad input exits non-zero with a message naming the culprit; good input works.
@@ -161,6 +166,7 @@ endforeach()
 # The Arduino sketch compiled on the host against a stub Arduino API, checked with the host codec.
 add_executable(hybridlearn_firmware_tests robot/firmware_test.cpp)
 target_link_libraries(hybridlearn_firmware_tests PRIVATE hybridlearn GTest::gtest_main)
+target_compile_options(hybridlearn_firmware_tests PRIVATE ${hybridlearn_test_flags})
 gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
 
 # The same sketch built for the Uno and run on simavr's ATmega328P (firmware_sim/, when gcc-avr,
@@ -169,6 +175,7 @@ gtest_discover_tests(hybridlearn_firmware_tests DISCOVERY_TIMEOUT 60)
 if(HYBRIDLEARN_HAVE_FIRMWARE_SIM)
   add_executable(hybridlearn_firmware_sim_tests robot/firmware_sim_test.cpp)
   target_link_libraries(hybridlearn_firmware_sim_tests PRIVATE hybridlearn_firmware_sim GTest::gtest_main hybridlearn_warnings)
+  target_compile_options(hybridlearn_firmware_sim_tests PRIVATE ${hybridlearn_test_flags})
   target_compile_definitions(hybridlearn_firmware_sim_tests PRIVATE HYBRIDLEARN_FIRMWARE_ELF="${HYBRIDLEARN_FIRMWARE_ELF}")
   add_dependencies(hybridlearn_firmware_sim_tests firmware)
   # libsimavr's own allocations outlive avr_terminate: LeakSanitizer (the asan preset) skips them.
