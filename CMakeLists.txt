@@ -81,6 +81,7 @@ hybridlearn_layer(core core PUBLIC hybridlearn_base Eigen3::Eigen SOURCES
   core/src/problem.cpp
   core/src/result.cpp
   core/src/run_control.cpp
+  core/src/policy.cpp
   core/src/schema.cpp
   core/src/simulator.cpp
   core/src/tuning.cpp)
@@ -163,6 +164,7 @@ hybridlearn_layer(systems systems PUBLIC hybridlearn_core hybridlearn_kernels SO
 hybridlearn_layer(sweep sweep PUBLIC hybridlearn_systems hybridlearn_drivers PRIVATE tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json SOURCES
   sweep/src/config.cpp
   sweep/src/point.cpp
+  sweep/src/policy_file.cpp
   sweep/src/replay.cpp
   sweep/src/results.cpp
   sweep/src/runner.cpp

@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
   std::string topic;
   help->add_option("topic", topic, "keys or columns")->required()->check(CLI::IsMember({"keys", "columns"}));
   hl::cli::SimulateOptions so;
-  auto* sim = app.add_subcommand("simulate", "Replay a controller sequence on a system and print the state at each boundary hit");
+  auto* sim = app.add_subcommand("simulate", "Replay a controller sequence, or fly a learned policy file (--policy), and print the states");
   hl::cli::add_simulate_options(*sim, so);
   hl::cli::SweepCliOptions swo;
   auto* sweep = app.add_subcommand("sweep", "Run a TOML-defined sweep of learners into a results directory (docs/sweeps.md)");

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "hybridlearn/base/error.hpp"
+#include "hybridlearn/sweep/policy_file.hpp"
 #include "hybridlearn/sweep/replay.hpp"
 #include "hybridlearn/systems/registry.hpp"
 
@@ -15,7 +16,14 @@ void add_simulate_options(CLI::App& sub, SimulateOptions& o) {
   std::string systems;
   for (const std::string& n : replay_systems()) systems += (systems.empty() ? "" : ", ") + n;
   sub.add_option("--system", o.system, "a system whose replay is implemented: " + systems)->capture_default_str();
-  sub.add_option("--controls", o.controls, "CSV with header u1,...,um and one row per segment")->required();
+  o.controls_opt = sub.add_option("--controls", o.controls, "CSV with header u1,...,um and one row per segment");
+  o.policy_opt = sub.add_option("--policy", o.policy,
+                                "A policy file (train --policy): fly its learner's greedy policy instead, and print "
+                                "frame,t,segment,boundary,controller,x_I..,x_E..,r at --fps");
+  sub.add_option("--learner", o.learner, "With --policy: the learner's index in the file (results.csv's learner)")
+      ->capture_default_str();
+  sub.add_option("--hits", o.hits, "With --policy: boundary hits flown (>= 1)")->capture_default_str();
+  sub.add_option("--fps", o.fps, "With --policy: frames per simulated second (> 0)")->capture_default_str();
   sub.add_option("--integrator", o.integrator, "cvode (default), dopri or analytic (Brockett)")->capture_default_str();
   sub.add_option("--rtol", o.rtol, "Relative tolerance")->capture_default_str();
   sub.add_option("--atol", o.atol, "Absolute tolerance")->capture_default_str();
@@ -101,7 +109,50 @@ ReplaySetup replay_setup(const SimulateOptions& o) {
 }
 }  // namespace
 
+namespace {
+int fly_policy_file(const SimulateOptions& o) {
+  const std::vector<PolicyRecord> all = read_policies(o.policy);
+  const PolicyRecord* rec = nullptr;
+  for (const PolicyRecord& r : all)
+    if (r.learner == o.learner) rec = &r;
+  if (!rec) {
+    std::string have;
+    for (const PolicyRecord& r : all) have += (have.empty() ? "" : ", ") + std::to_string(r.learner);
+    throw ValidationError("--learner", "the file holds no learner " + std::to_string(o.learner) + " (it holds: " + have + ")");
+  }
+  PolicyFlight f;
+  try {
+    f = fly_policy(*rec, FlightOptions{o.hits, o.fps});
+  } catch (const ValidationError& e) {
+    const bool flag = e.culprit() == "hits" || e.culprit() == "fps";
+    throw ValidationError(flag ? "--" + e.culprit() : "--policy " + o.policy + ": " + e.culprit(), e.reason());
+  }
+  std::printf("frame,t,segment,boundary,controller");
+  for (const std::string& c : f.columns) std::printf(",%s", c.c_str());
+  std::printf("\n");
+  const std::size_t w = f.columns.size();
+  for (std::size_t r = 0; r < f.t.size(); ++r) {
+    std::printf("%zu,%.17g,%d,%d,%d", r, f.t[r], f.segment[r], f.boundary[r], f.controller[r]);
+    for (std::size_t c = 0; c < w; ++c) std::printf(",%.17g", f.x[r * w + c]);
+    std::printf("\n");
+  }
+  std::fprintf(stderr, "simulate: learner %d (seed %llu) flew %ld boundary hits to t=%.6g: reward rate %.6g "
+               "(its greedy rate in training %.6g); %zu frames at %g fps\n",
+               rec->learner, static_cast<unsigned long long>(rec->seed), f.hits, f.end_t, f.rate, rec->greedy_rate,
+               f.t.size(), o.fps);
+  if (!f.failure.empty()) {
+    std::fprintf(stderr, "hybridlearn: simulate failed: %s\n", f.failure.c_str());
+    return 1;
+  }
+  return 0;
+}
+}  // namespace
+
 int run_simulate(const SimulateOptions& o) {
+  if (o.policy_opt->count() && o.controls_opt->count())
+    throw ValidationError("--policy", "flies a learned policy; --controls replays a sequence: give one of them");
+  if (o.policy_opt->count()) return fly_policy_file(o);
+  if (!o.controls_opt->count()) throw ValidationError("--controls", "is required (or --policy FILE)");
   SegmentEnds ends;
   try {
     ReplaySetup s = replay_setup(o);

@@ -1,6 +1,7 @@
 #pragma once
 // `hybridlearn simulate`: replays a controller sequence (one CSV row per segment) and prints the
-// state at the end of each segment. Used to replay a learned gait and to cross-check the model
+// state at the end of each segment; or flies a learned policy file (--policy) and prints its
+// state at a fixed frame rate (sweep/policy_file.hpp). Used to replay a learned gait and to cross-check the model
 // against an independent implementation.
 #include <map>
 #include <string>
@@ -13,6 +14,12 @@ namespace hybridlearn::cli {
 struct SimulateOptions {
   std::string system = "serpent";
   std::string controls;                 // CSV path, header u1,...,um
+  // Or a learned policy (train --policy): its learner's greedy flight, sampled at fps.
+  std::string policy;
+  int learner = 0;
+  long hits = 100;
+  double fps = 30;
+  const CLI::Option *controls_opt = nullptr, *policy_opt = nullptr;
   std::string integrator = "cvode";
   double rtol = 1e-10, atol = 1e-12;
   std::vector<double> offsets;          // boundary offsets (default: the system's replay world)

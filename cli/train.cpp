@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 
 #include <unistd.h>
@@ -148,6 +149,18 @@ void write_results(const std::string& path, const SweepConfig& c, const std::vec
   if (!out) throw ValidationError("--results", "cannot write '" + path + "'");
 }
 
+// The learners that finished (a cancelled run leaves some out), in index order.
+void write_policy_file(const std::string& path, const std::vector<PolicyRecord>& policies) {
+  std::vector<PolicyRecord> kept;
+  for (const PolicyRecord& r : policies)
+    if (r.policy.eta > 0) kept.push_back(r);
+  try {
+    write_policies(path, kept);
+  } catch (const ValidationError& e) {
+    throw ValidationError("--policy", e.culprit() + ": " + e.reason());
+  }
+}
+
 }  // namespace
 
 // The one-point sweep the flags describe (errors name flags).
@@ -220,6 +233,9 @@ void add_train_options(CLI::App& sub, TrainOptions& o) {
   sub.add_option("--results", o.results, "Write every learner's row, as a sweep's results.csv has it, to this file");
   sub.add_option("--evaluations", o.evaluations,
                  "Write every learner's evaluation rates (needs --evaluate-every > 0) to this CSV file");
+  sub.add_option("--policy", o.policy,
+                 "Write every learner's final policy (boundaries, Q table, greedy map) to this JSON file; "
+                 "simulate --policy flies it");
 }
 
 int run_train(const TrainOptions& o) {
@@ -230,6 +246,11 @@ int run_train(const TrainOptions& o) {
     rethrow_as_flag(e);
   }
   const SweepPoint& pt = c.points[0];
+  if (!o.policy.empty()) {  // before learning, so that a bad path loses nothing
+    const std::string dir = o.policy.find('/') == std::string::npos ? "." : o.policy.substr(0, o.policy.rfind('/') + 1);
+    if (::access(dir.c_str(), W_OK) != 0)
+      throw ValidationError("--policy", "cannot write '" + o.policy + "': " + std::strerror(errno));
+  }
   if (!o.evaluations.empty() && pt.params.evaluate_every <= 0)
     throw ValidationError("--evaluations", "needs --evaluate-every > 0");
   std::vector<int> all(static_cast<std::size_t>(c.trials));
@@ -240,6 +261,8 @@ int run_train(const TrainOptions& o) {
   ro.threads = o.threads;
   ro.trace_file = o.trace;
   ro.trace_culprit = "--trace";
+  std::vector<PolicyRecord> policies(all.size());
+  if (!o.policy.empty()) ro.on_policy = [&](const PolicyRecord& r) { policies[static_cast<std::size_t>(r.learner)] = r; };
   // The header first, so that a long run says what it runs before it ends.
   const std::string system = to_string(pt.settings.at("system.name").value);
   const std::string& mode = pt.mode;
@@ -261,6 +284,7 @@ int run_train(const TrainOptions& o) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!o.results.empty()) write_results(o.results, c, rows);
   if (!o.evaluations.empty()) write_evaluations(o.evaluations, p, results);
+  if (!o.policy.empty()) write_policy_file(o.policy, policies);
 
   const std::vector<ReferenceRate> refs = pt.system->references();
   const RateDisplay& rd = pt.rate_display;

@@ -18,6 +18,7 @@ struct TrainOptions {
   std::string trace;    // learner 0's per-hit trace
   std::string results;  // results.csv rows of every learner (the sweep's format)
   std::string evaluations;  // every learner's evaluation rates (learner.evaluate_every)
+  std::string policy;   // every learner's final policy (sweep/policy_file.hpp)
   bool list_trials = false;
   SchemaFlags flags;
 };

@@ -28,6 +28,7 @@
 #include "hybridlearn/base/rng.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
+#include "hybridlearn/sweep/policy_file.hpp"
 #include "hybridlearn/sweep/replay.hpp"
 #include "hybridlearn/sweep/results.hpp"
 #include "hybridlearn/sweep/runner.hpp"
@@ -42,7 +43,7 @@ namespace hp = hybridlearn::python;
 namespace {
 
 py::object finish(py::object array, bool frame) {
-  if (!frame) return array;
+  if (!frame) return array.attr("view")(py::module_::import("hybridlearn").attr("Results"));
   py::object df = py::module_::import("pandas").attr("DataFrame")(array);
   for (const std::string& c : hp::nullable_count_columns()) df[py::str(c)] = df[py::str(c)].attr("astype")("Int64");
   return df;
@@ -78,7 +79,7 @@ std::uint64_t seed_of(const py::int_& seed) {
 }
 
 py::object train(const std::string& system, int trials, const py::int_& seed, int threads, int batch, bool frame,
-                 const py::object& trace, const py::object& progress, const py::kwargs& keys) {
+                 const py::object& trace, const py::object& progress, const py::object& policy, const py::kwargs& keys) {
   if (trials < 1) throw py::value_error("trials: must be at least 1, got " + std::to_string(trials));
   if (threads < 0) throw py::value_error("threads: must be >= 0 (0 = all hardware threads)");
   if (batch < 1) throw py::value_error("batch: must be at least 1");
@@ -101,6 +102,8 @@ py::object train(const std::string& system, int trials, const py::int_& seed, in
   ro.threads = threads;
   ro.cancel = &stop;
   ro.snapshot_now = &stop;
+  std::vector<hl::PolicyRecord> policies(all.size());
+  if (!policy.is_none()) ro.on_policy = [&policies](const hl::PolicyRecord& r) { policies[static_cast<std::size_t>(r.learner)] = r; };
   if (!traces.empty())
     ro.trace_sink = [&traces](int i) -> hl::TraceSink* {
       auto it = traces.find(i);
@@ -130,6 +133,16 @@ py::object train(const std::string& system, int trials, const py::int_& seed, in
     throw py::value_error(e.what());
   }
   py::object results = finished();
+  if (!policy.is_none()) {
+    std::vector<hl::PolicyRecord> kept;
+    for (hl::PolicyRecord& r : policies)
+      if (r.policy.eta > 0) kept.push_back(std::move(r));
+    try {
+      hl::write_policies(py::str(py::module_::import("os").attr("fspath")(policy)), kept);
+    } catch (const hl::ValidationError& e) {
+      throw py::value_error("policy: " + std::string(e.what()));
+    }
+  }
   if (traced.empty()) return results;
   if (py::isinstance<py::int_>(trace)) return py::make_tuple(results, traces.begin()->second->to_array());
   py::dict d;
@@ -241,6 +254,47 @@ py::dict simulate(const std::string& system, const py::object& controls, const s
   return d;
 }
 
+// fly_policy(): a policy file's learner flown greedily, sampled at fps (sweep/policy_file.hpp).
+py::object fly_policy(const py::object& path, int learner, long hits, double fps, bool frame) {
+  hl::PolicyFlight f;
+  try {
+    const std::vector<hl::PolicyRecord> all = hl::read_policies(py::str(py::module_::import("os").attr("fspath")(path)), "policy");
+    const hl::PolicyRecord* rec = nullptr;
+    for (const hl::PolicyRecord& r : all)
+      if (r.learner == learner) rec = &r;
+    if (!rec) throw hl::ValidationError("learner", "the file holds no learner " + std::to_string(learner));
+    py::gil_scoped_release release;
+    f = hl::fly_policy(*rec, hl::FlightOptions{hits, fps});
+  } catch (const hl::ValidationError& e) {
+    throw py::value_error(e.what());
+  }
+  const auto n = static_cast<py::ssize_t>(f.t.size()), w = static_cast<py::ssize_t>(f.columns.size());
+  const auto h = static_cast<py::ssize_t>(f.hit_t.size());
+  py::dict d;
+  d["t"] = py::array_t<double>(n, f.t.data());
+  d["segment"] = py::array_t<int>(n, f.segment.data());
+  d["boundary"] = py::array_t<int>(n, f.boundary.data());
+  d["controller"] = py::array_t<int>(n, f.controller.data());
+  d["x"] = py::array_t<double>({n, w}, f.x.data());
+  d["columns"] = f.columns;
+  d["hit_t"] = py::array_t<double>(h, f.hit_t.data());
+  d["hit_x"] = py::array_t<double>({h, w}, f.hit_x.data());
+  d["rate"] = f.rate;
+  d["failure"] = f.failure.empty() ? py::object(py::none()) : py::object(py::str(f.failure));
+  if (!frame) return d;
+  py::dict cols;
+  cols["t"] = d["t"];
+  cols["segment"] = d["segment"];
+  cols["boundary"] = d["boundary"];
+  cols["controller"] = d["controller"];
+  for (py::ssize_t c = 0; c < w; ++c) {
+    std::vector<double> col;
+    for (py::ssize_t r = 0; r < n; ++r) col.push_back(f.x[static_cast<std::size_t>(r * w + c)]);
+    cols[py::str(f.columns[static_cast<std::size_t>(c)])] = py::array_t<double>(n, col.data());
+  }
+  return py::module_::import("pandas").attr("DataFrame")(cols);
+}
+
 // problem(): learner `seed`'s world as a registered system draws it (controllers, boundaries,
 // initial state, parameters), as the dict a Python system's problem() returns.
 py::dict problem(const std::string& system, unsigned long long seed, const py::kwargs& keys) {
@@ -298,11 +352,13 @@ double time_flow(const std::string& system, int lanes, int calls, int repeats) {
 // help(train): every key of the schema with its default, generated from it.
 std::string train_doc() {
   std::string d =
-      "train(system='brockett', trials=1, seed=1, threads=0, batch=8, frame=False, trace=None, progress=None, **keys)\n\n"
+      "train(system='brockett', trials=1, seed=1, threads=0, batch=8, frame=False, trace=None, progress=None,\n"
+      "      policy=None, **keys)\n\n"
       "Learns `trials` learners (as `hybridlearn train`) and returns their results.csv rows as a numpy\n"
       "structured array (a pandas DataFrame with frame=True). trace=i (or a list): also learner i's\n"
       "trace (the columns of train --trace), returned as (results, trace) (or (results, {i: trace})).\n"
       "progress: None (a bar on stderr in a terminal or notebook), False, or a callable(done, total).\n"
+      "policy=PATH: also write every learner's final policy there (fly_policy() flies it).\n"
       "Ctrl-C raises hybridlearn.Interrupted (a KeyboardInterrupt) whose .results holds the finished\n"
       "learners. Keys are those of docs/sweeps.md:\n";
   auto section = [&d](const std::string& title, const std::vector<hl::KeySpec>& keys) {
@@ -317,6 +373,39 @@ std::string train_doc() {
   section("integrator (integrator=NAME)", hl::integrator_keys());
   return d + "\nA bad key or value raises ValueError naming the key; a value of the wrong type, TypeError.\n";
 }
+
+// The rows train() and sweep() return: a numpy structured array that prints as a table.
+const char* const kResultsSource = R"(
+import numpy as _np
+class Results(_np.ndarray):
+    """results.csv rows as a numpy structured array (a pandas DataFrame: pandas.DataFrame(r)).
+    Prints as a table; indexing, fields and numpy functions work as on any structured array."""
+    def _table(self, limit=20):
+        names = self.dtype.names
+        rows = self.reshape(-1)
+        shown = list(rows[:limit]) if len(rows) > limit else list(rows)
+        def cell(v):
+            if isinstance(v, (float, _np.floating)):
+                return "nan" if v != v else "%.6g" % v
+            if isinstance(v, bytes):
+                return v.decode()
+            return str(v)
+        cells = [[cell(r[n]) for n in names] for r in shown]
+        widths = [max([len(n)] + [len(c[i]) for c in cells]) for i, n in enumerate(names)]
+        lines = ["  ".join(n.rjust(w) for n, w in zip(names, widths))]
+        lines += ["  ".join(c.rjust(w) for c, w in zip(row, widths)) for row in cells]
+        if len(rows) > limit:
+            lines.append("... %d rows in all" % len(rows))
+        return "\n".join(lines)
+    def __repr__(self):
+        if self.dtype.names is None or self.ndim != 1:
+            return repr(self.view(_np.ndarray))
+        return "hybridlearn.Results: %d rows\n%s" % (len(self), self._table())
+    def __str__(self):
+        if self.dtype.names is None or self.ndim != 1:
+            return str(self.view(_np.ndarray))
+        return self._table()
+)";
 
 const char* const kInterruptedSource = R"(
 class Interrupted(KeyboardInterrupt):
@@ -334,11 +423,21 @@ PYBIND11_MODULE(hybridlearn, m) {
   m.doc() = "hybridlearn: the batched trainer of O'Flaherty & Egerstedt, 'Low-Dimensional Learning for Complex Robots'";
   py::exec(kInterruptedSource, m.attr("__dict__"));
   py::exec(hp::kSystemClassSource, m.attr("__dict__"));
+  py::exec(kResultsSource, m.attr("__dict__"));
+  m.attr("Results").attr("__module__") = "hybridlearn";
   m.attr("Interrupted").attr("__module__") = "hybridlearn";
   m.attr("System").attr("__module__") = "hybridlearn";
   m.def("train", &train, py::arg("system") = "brockett", py::arg("trials") = 1, py::arg("seed") = 1, py::arg("threads") = 0,
         py::arg("batch") = 8, py::arg("frame") = false, py::arg("trace") = py::none(), py::arg("progress") = py::none(),
-        train_doc().c_str());
+        py::arg("policy") = py::none(), train_doc().c_str());
+  m.def("fly_policy", &fly_policy, py::arg("policy"), py::arg("learner") = 0, py::arg("hits") = 100, py::arg("fps") = 30.0,
+        py::arg("frame") = false,
+        "fly_policy(policy, learner=0, hits=100, fps=30, frame=False)\n\n"
+        "Flies learner `learner` of a policy file (train(policy=PATH), hybridlearn train --policy) greedily\n"
+        "from its problem's start for `hits` boundary hits, as `hybridlearn simulate --policy` does, and\n"
+        "returns {'t', 'segment', 'boundary', 'controller' (frames,), 'x' (frames, columns), 'columns',\n"
+        "'hit_t' (hits+1,), 'hit_x' (hits+1, columns), 'rate', 'failure'}: frames at t = f / fps; with\n"
+        "frame=True a DataFrame of the frames (columns t, segment, boundary, controller, x_I1.., x_E1.., r).");
   m.def("sweep", &sweep, py::arg("config"), py::arg("out") = py::none(), py::arg("resume") = false, py::arg("threads") = 0,
         py::arg("frame") = false, py::arg("progress") = py::none(),
         "sweep(config, out=None, resume=False, threads=0, frame=False, progress=None)\n\n"

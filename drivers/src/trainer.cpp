@@ -93,13 +93,19 @@ void merge_evaluations(const LearnerBatch& b, int first, int n, int best_lane, L
 
 // Learner j's result: that of its lane with the highest greedy rate (the first of equals; a
 // failed lane only when all failed), with the seed and the work (hits, steps) of all its lanes.
-LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
+int best_lane(const LearnerBatch& b, const ChunkLanes& c, int j) {
   const int first = c.first[static_cast<std::size_t>(j)], n = b.params(first).lanes;
   int best = first;
   for (int l = first + 1; l < first + n; ++l) {
     const LaneResult &r = b.results[static_cast<std::size_t>(l)], &rb = b.results[static_cast<std::size_t>(best)];
     if (!r.failed() && (rb.failed() || r.greedy_rate > rb.greedy_rate)) best = l;
   }
+  return best;
+}
+
+LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
+  const int first = c.first[static_cast<std::size_t>(j)], n = b.params(first).lanes;
+  const int best = best_lane(b, c, j);
   if (n == 1) return std::move(b.results[static_cast<std::size_t>(first)]);
   LaneResult merged;
   merge_evaluations(b, first, n, best, merged);  // before the best lane's result moves out
@@ -174,6 +180,10 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     train(batch, integ, sink, controlled ? &control : nullptr);
     if (control.stopped) return;  // saved mid-run: its learners resume from the snapshot
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (opt.on_policy) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      for (int i = lo; i < hi; ++i) opt.on_policy(i, batch, best_lane(batch, cl, i - lo));
+    }
     long h = -restored_hits;
     for (int i = lo; i < hi; ++i) {
       LaneResult& r = results[static_cast<std::size_t>(i)];

@@ -204,6 +204,9 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       };
     else if (o.trace_sink)
       po.trace_for = [&](int j) { return o.trace_sink(idx[static_cast<std::size_t>(j)]); };
+    std::map<int, Policy> policies;  // by position j, from on_policy until its row
+    if (o.on_policy)
+      po.on_policy = [&](int j, const LearnerBatch& b, int lane) { policies[j] = policy_of(b, lane); };
     po.on_chunk = [&](int lo, int hi, const LaneResult* res, long restored_hits) {
       for (int j = lo; j < hi; ++j) {
         const int i = idx[static_cast<std::size_t>(j)];
@@ -211,6 +214,10 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
         LaneResult r = res[j - lo];
         set_percentages(r, p.system->references());
         if (auto it = ceilings.find(i); it != ceilings.end()) set_ceiling(r, it->second);
+        if (auto it = policies.find(j); it != policies.end()) {
+          o.on_policy(PolicyRecord{i, r.seed, std::string(p.system->name()), r.greedy_rate, p.resolved, std::move(it->second)});
+          policies.erase(it);
+        }
         on_row(i, format_result_row(i, c.point_of(i), c.trial_of(i), p.coords, r, c.wall_time), r);
         auto t = traces.find(j);  // on_chunk calls are serialised: no lock needed
         if (t != traces.end()) t->second->close();

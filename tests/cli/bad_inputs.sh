@@ -34,6 +34,9 @@ printf '[system\nname = "brockett"\n' > "$W/syntax.toml"
 printf '\xff\xfe[system]\n' > "$W/binary.toml"
 : > "$W/empty.toml"
 "$hl" sweep "$W/ok.toml" --out "$W/done" --quiet >/dev/null || { echo "fixture sweep failed"; exit 1; }
+"$hl" train --system brockett --max-hits 2000 --policy "$W/policy.json" >/dev/null || { echo "fixture policy failed"; exit 1; }
+sed 's/"version": 1/"version": 9/' "$W/policy.json" > "$W/policy_v9.json"
+sed '0,/"greedy": \[/s/"greedy": \[/"greedy": [0,/' "$W/policy.json" > "$W/policy_greedy.json"
 for d in truncated corrupt foreign manifest; do cp -r "$W/done" "$W/$d"; done
 head -c -10 "$W/done/results.csv" > "$W/truncated/results.csv"
 sed -i '2s/,ok,/,okay,/' "$W/corrupt/results.csv"
@@ -84,6 +87,15 @@ controls_missing|--controls: cannot read '/nonexistent.csv'|simulate --links 3 -
 controls_bad_header|header is 'u1,u3', expected 'u1,u2'|simulate --links 2 --controls @W@/bad_header.csv
 controls_bad_cell|bad_cell.csv:2 column 2: 'x' is not a number|simulate --links 2 --controls @W@/bad_cell.csv
 controls_nan|nan_cell.csv:2 column 2|simulate --links 2 --controls @W@/nan_cell.csv
+policy_missing|--policy /nonexistent.json: cannot be read|simulate --policy /nonexistent.json
+policy_and_controls|--policy: flies a learned policy; --controls replays a sequence: give one of them|simulate --policy @W@/policy.json --controls @W@/gait.csv
+policy_version|is policy file version 9, this build reads version 1|simulate --policy @W@/policy_v9.json
+policy_learner|--learner: the file holds no learner 3 (it holds: 0)|simulate --policy @W@/policy.json --learner 3
+policy_fps|--fps: must be a finite number > 0|simulate --policy @W@/policy.json --fps 0
+policy_greedy|greedy has 6 entries, needs eta + 1 = 5|simulate --policy @W@/policy_greedy.json
+policy_hits|--hits: must be >= 1, got 0|simulate --policy @W@/policy.json --hits 0
+controls_or_policy|--controls: is required (or --policy FILE)|simulate --system brockett
+policy_unwritable|--policy: cannot write '/nonexistent/p.json': No such file or directory|train --system brockett --max-hits 200 --policy /nonexistent/p.json
 offsets_count|--offsets: needs eta = 4 values, got 2|simulate --links 2 --controls @W@/gait.csv --offsets 1 2
 offsets_empty_dbar|--offsets: offset 1 must be in (0|simulate --system brockett --controls @W@/gait.csv --offsets -0.9 -0.9 -0.9 -0.9
 mass_negative|--mass: value 1 is|simulate --links 2 --controls @W@/gait.csv --mass -1

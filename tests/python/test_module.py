@@ -135,3 +135,36 @@ def test_no_leak_over_1000_calls():
     gc.collect()
     grown_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before
     assert grown_kb < 20 * 1024, f"resident set grew by {grown_kb} KB over 1000 calls"
+
+
+def test_results_print_as_a_table_and_stay_a_structured_array():
+    r = hl.train(trials=3, progress=False)
+    assert isinstance(r, np.ndarray) and isinstance(r, hl.Results)
+    lines = str(r).splitlines()
+    assert len(lines) == 4  # the header, then one line per learner
+    assert lines[0].split()[:4] == ["learner", "point", "trial", "seed"]
+    assert [int(l.split()[0]) for l in lines[1:]] == [0, 1, 2]
+    assert repr(r).startswith("hybridlearn.Results: 3 rows")
+    assert float(r["greedy_rate"].mean()) == pytest.approx(float(np.mean([x["greedy_rate"] for x in r])))
+
+
+def test_policy_file_is_the_clis_and_flies(tmp_path):
+    py_path, cli_path = tmp_path / "py.json", tmp_path / "cli.json"
+    hl.train(trials=2, seed=4, policy=py_path, progress=False)
+    subprocess.run([CLI, "train", "--trials", "2", "--seed", "4", "--policy", str(cli_path)], check=True,
+                   stdout=subprocess.DEVNULL)
+    assert py_path.read_text() == cli_path.read_text()
+    f = hl.fly_policy(py_path, learner=1, hits=30, fps=20)
+    assert f["failure"] is None and f["columns"] == ["x_I1", "x_I2", "x_E1", "r"]
+    assert f["hit_x"].shape == (31, 4) and f["x"].shape == (len(f["t"]), 4)
+    assert np.allclose(f["t"], np.arange(len(f["t"])) / 20.0)
+    assert np.array_equal(f["x"][0], f["hit_x"][0])  # frame 0 is the start
+    assert f["t"][-1] <= f["hit_t"][-1] < f["t"][-1] + 1 / 20.0
+    cli = subprocess.run([CLI, "simulate", "--policy", str(py_path), "--learner", "1", "--hits", "30", "--fps", "20"],
+                         check=True, capture_output=True, text=True).stdout.splitlines()
+    assert cli[0] == "frame,t,segment,boundary,controller,x_I1,x_I2,x_E1,r"
+    assert len(cli) - 1 == len(f["t"])
+    last = [float(v) for v in cli[-1].split(",")]
+    assert last[5:] == list(f["x"][-1]) and int(last[4]) == f["controller"][-1]
+    with pytest.raises(ValueError, match="holds no learner 5"):
+        hl.fly_policy(py_path, learner=5)

@@ -36,6 +36,9 @@ struct ParallelOptions {
   // and their results, so a caller can write them out as they finish; `restored_hits`: of their
   // learning hits, those a resumed chunk had learned before its snapshot (0 otherwise).
   std::function<void(int lo, int hi, const LaneResult* results, long restored_hits)> on_chunk;
+  // Optional: called (serialised, before on_chunk) for each finished learner of a chunk with its
+  // batch and the lane whose result it reports, to read its policy (core/policy.hpp) from.
+  std::function<void(int learner, const LearnerBatch& batch, int lane)> on_policy;
   // Optional per-learner traces: a sink for learner i, or null. Overrides `trace` when set.
   std::function<TraceSink*(int learner)> trace_for;
   // Set (e.g. from a SIGINT handler) to start no further chunks; chunks already running finish

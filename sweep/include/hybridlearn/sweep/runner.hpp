@@ -20,6 +20,7 @@
 #include "hybridlearn/drivers/trainer.hpp"
 #include "hybridlearn/integrators/factory.hpp"
 #include "hybridlearn/sweep/config.hpp"
+#include "hybridlearn/sweep/policy_file.hpp"
 #include "hybridlearn/sweep/snapshots.hpp"
 
 namespace hybridlearn {
@@ -95,6 +96,8 @@ struct RunOptions {
   std::function<void(long restored_hits)> after_batch;
   double snapshot_interval_s = 0.0;
   const std::atomic<bool>* snapshot_now = nullptr;  // without `snapshots`: stop the running batches
+  // Optional: each finished learner's policy (sweep/policy_file.hpp), serialised, before its row.
+  std::function<void(const PolicyRecord& policy)> on_policy;
 };
 
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
