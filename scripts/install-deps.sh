@@ -14,6 +14,8 @@ PACKAGES=(
   libtomlplusplus-dev      # tomlplusplus::tomlplusplus
   nlohmann-json3-dev       # nlohmann_json::nlohmann_json
   python3-matplotlib       # plots (scripts call /usr/bin/python3)
+  python3-pil              # GIF animations (scripts/animate, python/animate.py)
+  chromium                 # the sweep report page loaded headless in its test (tests/report)
   pybind11-dev python3-pybind11 python3-numpy   # import hybridlearn (python/module.cpp)
   python3-pytest python3-pandas                 # its tests (tests/python) and DataFrames
   libopenmpi-dev openmpi-bin   # mpirun -np R hybridlearn sweep (HYBRIDLEARN_MPI; CI runs 2 ranks)

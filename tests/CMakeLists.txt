@@ -32,6 +32,7 @@ add_executable(hybridlearn_tests ${system_tests}
   kernels/sincos_test.cpp
   sweep/config_test.cpp
   sweep/cost_counters_test.cpp
+  sweep/policy_file_test.cpp
   sweep/replay_test.cpp
   sweep/results_test.cpp
   sweep/runner_test.cpp
@@ -190,6 +191,10 @@ if(HYBRIDLEARN_HAVE_FIRMWARE_SIM)
 endif()
 
 # The bad-input table (docs/reliability.md): 70+ commands with one thing wrong each.
+# scripts/report on a tiny real sweep: a table row per grid point with mean ± sd, the failures,
+# inline PNGs, no URL; and Debian's chromium loads it headless with no console message.
+add_test(NAME report.page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/report_test.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/report_page)
+set_tests_properties(report.page PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION "PASS \\(report\\)")
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)
 

@@ -142,7 +142,9 @@ SweepPoint resolve_point(Settings s, std::uint64_t probe_seed, SystemCache& syst
   in_section("learner", learner_key_specs(), [&] { check_params_fit(*b.system, pt.params); });
   pt.system = b.system;
   pt.make_problem = b.make_problem;
-  pt.shape_key = b.shape_key;
+  // A batch also needs one variance window (LearnerBatch's shape), so points that differ in it
+  // never share one, whatever the batch size.
+  pt.shape_key = b.shape_key + "|sigma_n2=" + std::to_string(pt.params.sigma_n2);
   pt.summary = b.summary;
   pt.rate_display = b.rate_display;
   if (!b.not_learnable_key.empty()) pt.not_learnable_key = "system." + b.not_learnable_key;

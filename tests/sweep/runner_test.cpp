@@ -125,6 +125,30 @@ TEST_F(SweepRunner, BitIdenticalForThreadsAndBatchSizes) {
   }
 }
 
+// Points with different variance windows cannot share a batch (LearnerBatch's shape): a grid over
+// sigma_n2 whose points would fall into one batch of 8 still runs, row for row as with batch 1.
+TEST_F(SweepRunner, AGridOverTheVarianceWindowRunsWhateverTheBatch) {
+  const SweepConfig c = parse_sweep_config_text(R"(name = "window"
+seed = 3
+trials = 3
+[system]
+name = "brockett"
+[learner]
+max_hits = 1500
+post_convergence_hits = 100
+eval_hits = 100
+[output]
+wall_time = false
+[grid]
+"learner.sigma_n2" = [3, 5]
+)", "window.toml");
+  const std::string one = fresh_dir("window1"), eight = fresh_dir("window8");
+  run(c, one, 1, 1);
+  run(c, eight, 2, 8);
+  EXPECT_EQ(slurp(eight + "/results.csv"), slurp(one + "/results.csv"));
+  EXPECT_EQ(read_results(eight + "/results.csv", "", 6, false).rows.size(), 6u);
+}
+
 TEST_F(SweepRunner, CancelledThenResumedEqualsUninterrupted) {
   const std::string d = fresh_dir("cancel");
   std::atomic<bool> stop{false};
