@@ -79,7 +79,13 @@ cli_test(help_robot_defaults "--max-hits INT[^\n]*default 2000" robot --help)
 cli_fails(unknown_flag "--bogus" train --bogus 1)
 cli_fails(non_numeric "--seed" train --seed banana)
 # Learner seeds in results.csv go up to 2^64 - 1, and `train --seed S` reruns learner S.
-cli_test(seed_above_int64 "trial 1 \\(seed 18446744073709551615\\)" train --seed 18446744073709551615)
+cli_test(seed_above_int64 "trial 1 \\(seed 18446744073709551615\\)" train --trial-seed 18446744073709551615)
+# Trial 1 has one seed whatever --trials is (derive_seed(1, 0)).
+cli_test(seed_rule_one_trial "trial 1 \\(seed 9626026794937781409\\)" train)
+cli_test(seed_rule_three_trials "trial 1 \\(seed 9626026794937781409\\).*trial 3 \\(seed 5135510087813718029\\)" train --trials 3)
+cli_test(trial_seed_reruns_trial_3 "trial 1 \\(seed 5135510087813718029\\): converged after 347 iterations" train --trial-seed 5135510087813718029)
+cli_fails(trial_seed_and_trials "--trials excludes --trial-seed" train --trial-seed 5 --trials 2)
+cli_test(seed_base_above_int64 "seed=18446744073709551615 trials=1" train --seed 18446744073709551615)
 cli_fails(seed_above_uint64 "--seed: must be at most 18446744073709551615" train --seed 18446744073709551616)
 cli_fails(seed_negative "--seed" train --seed -1)
 cli_fails(serpent_too_few_controllers "--controllers" train --system serpent --links 5 --controllers 9)
@@ -195,6 +201,18 @@ endif()
 # inline PNGs, no URL; and Debian's chromium loads it headless with no console message.
 add_test(NAME report.page COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/report/report_test.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/report_page)
 set_tests_properties(report.page PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION "PASS \\(report\\)")
+# Storage faults injected (docs/reliability.md, "Storage faults"): an LD_PRELOAD shim makes the
+# n-th write, fsync, rename, open or close of a sweep's files fail with ENOSPC or EIO, for every n.
+# Not under a sanitizer: its runtime must come first in the process, before any preloaded library.
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+  add_library(hybridlearn_fault_shim SHARED faults/fault_shim.cpp)
+  target_link_libraries(hybridlearn_fault_shim PRIVATE ${CMAKE_DL_LIBS} hybridlearn_warnings)
+  add_test(NAME sweep.storage_faults_inject
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/faults/storage_faults_inject.sh ${HL}
+                   $<TARGET_FILE:hybridlearn_fault_shim> ${CMAKE_CURRENT_BINARY_DIR}/storage_faults_inject)
+  set_tests_properties(sweep.storage_faults_inject PROPERTIES RUN_SERIAL TRUE TIMEOUT 300
+                       PASS_REGULAR_EXPRESSION "PASS \\(storage faults injected\\)")
+endif()
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)
 

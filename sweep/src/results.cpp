@@ -233,10 +233,12 @@ void write_file_atomic(const std::string& path, const std::string& contents) {
     }
     done += static_cast<std::size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    const int err = errno;
+  // Closed whether or not fsync succeeded (a failed fsync used to leak the descriptor).
+  const int sync_err = ::fsync(fd) == 0 ? 0 : errno;
+  const int close_err = ::close(fd) == 0 ? 0 : errno;
+  if (sync_err != 0 || close_err != 0) {
     ::unlink(tmp.c_str());
-    throw ValidationError(path, std::string("write failed: ") + std::strerror(err));
+    throw ValidationError(path, std::string("write failed: ") + std::strerror(sync_err != 0 ? sync_err : close_err));
   }
   if (::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;

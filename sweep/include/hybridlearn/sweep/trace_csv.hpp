@@ -16,13 +16,14 @@ class CsvTrace final : public TraceSink {
   CsvTrace& operator=(const CsvTrace&) = delete;
   bool wants(int lane) const override { return lane == lane_; }
   void row(const TraceRow& r) override;
-  void close();  // flushes; throws when the write failed (e.g. disk full)
+  void close();  // flushes; throws, naming the file and the cause, when a write failed (e.g. disk full)
 
  private:
   std::FILE* f_ = nullptr;
   std::string path_;
   int lane_;
   bool header_ = false;
+  int err_ = 0;  // errno of the first failed write, for close() to report (0: none seen)
 };
 
 }  // namespace hybridlearn
