@@ -67,7 +67,7 @@ hl::Settings serpent_settings(int links, long max_hits, Eval eval) {
 hl::SweepConfig train_config(int links, long max_hits, Eval eval, int trials) {
   constexpr std::uint64_t kCliSeed = 1;
   constexpr int kCliBatch = 8;
-  return hl::single_point_sweep(serpent_settings(links, max_hits, eval), kCliSeed, trials, hl::SeedScheme::train,
+  return hl::single_point_sweep(serpent_settings(links, max_hits, eval), kCliSeed, trials, hl::SeedScheme::per_trial,
                                 kCliBatch);
 }
 

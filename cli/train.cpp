@@ -39,10 +39,10 @@ std::int64_t root_value(const char* key, const std::string& text) {
   }
 }
 
-// --seed as given, up to 2^64 - 1: results.csv prints learner seeds that large, and `train --seed S`
-// is learner S's problem. The schema's seed key is a TOML integer (at most 2^63 - 1), so anything
-// that is not plain digits within range gets the schema's own error.
-std::uint64_t seed_value(const std::string& text) {
+// --seed (or a --trial-seed) as given, up to 2^64 - 1: results.csv prints learner seeds that
+// large. The schema's seed key is a TOML integer (at most 2^63 - 1), so anything that is not plain
+// digits within range gets the schema's own error.
+std::uint64_t seed_value(const std::string& text, const std::string& flag = "--seed") {
   const bool digits = !text.empty() && text.size() <= 20 &&
                       std::all_of(text.begin(), text.end(), [](char ch) { return ch >= '0' && ch <= '9'; });
   if (digits) {
@@ -50,8 +50,9 @@ std::uint64_t seed_value(const std::string& text) {
     char* end = nullptr;
     const unsigned long long v = std::strtoull(text.c_str(), &end, 10);
     if (errno == 0 && *end == '\0') return v;
-    if (errno == ERANGE) throw ValidationError("--seed", "must be at most 18446744073709551615, got '" + text + "'");
+    if (errno == ERANGE) throw ValidationError(flag, "must be at most 18446744073709551615, got '" + text + "'");
   }
+  if (flag != "--seed") throw ValidationError(flag, "expected a seed (digits, at most 18446744073709551615), got '" + text + "'");
   return static_cast<std::uint64_t>(root_value("seed", text));
 }
 
@@ -171,8 +172,12 @@ SweepConfig train_config(const TrainOptions& o) {
   const int trials = static_cast<int>(root_value("trials", o.trials));
   const int batch = static_cast<int>(root_value("batch", o.batch));
   if (o.threads < 0) throw ValidationError("--threads", "must be >= 0 (0 = all hardware threads)");
+  std::vector<std::uint64_t> trial_seeds;
+  for (const std::string& t : o.trial_seeds) trial_seeds.push_back(seed_value(t, "--trial-seed"));
   try {
-    return single_point_sweep(std::move(s), seed, trials, SeedScheme::train, batch);
+    SweepConfig c = single_point_sweep(std::move(s), seed, trials, SeedScheme::per_trial, batch);
+    if (!trial_seeds.empty()) set_trial_seeds(c, std::move(trial_seeds), "--trial-seed");
+    return c;
   } catch (const ValidationError& e) {
     rethrow_as_flag(e);
   }
@@ -187,13 +192,19 @@ void add_problem_options(CLI::App& sub, TrainOptions& o) {
   o.flags.add(sub, "system", {system});
   o.flags.add_system_keys(sub);
   // Text, checked against the sweep's root keys (train_config); shown as the integers they are.
-  sub.add_option("--seed", o.seed, "Random seed (controllers, boundaries and the learner's choices)")
-      ->capture_default_str()
-      ->type_name("INT");
-  sub.add_option("--trials", o.trials,
-                 "Learners to run: one uses the seed itself; more, learner i the seed derive_seed(seed, i)")
-      ->capture_default_str()
-      ->type_name("INT");
+  CLI::Option* seed = sub.add_option("--seed", o.seed, "Base seed: trial i (from 0) learns with seed derive_seed(seed, i), "
+                                                      "whatever --trials is (controllers, boundaries and the learner's choices)")
+                          ->capture_default_str()
+                          ->type_name("INT");
+  CLI::Option* trials = sub.add_option("--trials", o.trials, "Learners to run (trials 0 .. N-1 of --seed)")
+                            ->capture_default_str()
+                            ->type_name("INT");
+  sub.add_option("--trial-seed", o.trial_seeds,
+                 "Run learners with exactly these seeds (e.g. a results.csv row's seed column), one trial each")
+      ->delimiter(',')
+      ->type_name("INT")
+      ->excludes(seed)
+      ->excludes(trials);
   sub.add_option("--threads", o.threads, "Worker threads (0: all)")->capture_default_str();
   sub.add_option("--batch", o.batch, "Learners per structure-of-arrays batch")->capture_default_str()->type_name("INT");
   o.flags.add(sub, "learner", learner_key_specs());

@@ -4,6 +4,7 @@
 // system, learner and integrator flags come from the parameter schema.
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <CLI/CLI.hpp>
 
@@ -14,6 +15,7 @@ namespace hybridlearn::cli {
 
 struct TrainOptions {
   std::string seed = "1", trials = "1", batch = "8";  // checked against the sweep's root keys
+  std::vector<std::string> trial_seeds;  // --trial-seed: each learner's seed exactly
   int threads = 0;
   std::string trace;    // learner 0's per-hit trace
   std::string results;  // results.csv rows of every learner (the sweep's format)

@@ -79,17 +79,24 @@ std::uint64_t seed_of(const py::int_& seed) {
 }
 
 py::object train(const std::string& system, int trials, const py::int_& seed, int threads, int batch, bool frame,
-                 const py::object& trace, const py::object& progress, const py::object& policy, const py::kwargs& keys) {
+                 const py::object& trace, const py::object& progress, const py::object& policy,
+                 const py::object& trial_seeds, const py::kwargs& keys) {
   if (trials < 1) throw py::value_error("trials: must be at least 1, got " + std::to_string(trials));
   if (threads < 0) throw py::value_error("threads: must be >= 0 (0 = all hardware threads)");
   if (batch < 1) throw py::value_error("batch: must be at least 1");
-  const std::vector<int> traced = trace_indices(trace, trials);
   hl::SweepConfig c;
   try {
-    c = hl::single_point_sweep(hp::settings_of(system, keys), seed_of(seed), trials, hl::SeedScheme::train, batch);
+    c = hl::single_point_sweep(hp::settings_of(system, keys), seed_of(seed), trials, hl::SeedScheme::per_trial, batch);
+    if (!trial_seeds.is_none()) {
+      std::vector<std::uint64_t> seeds;
+      for (const py::handle& s : trial_seeds) seeds.push_back(seed_of(py::reinterpret_borrow<py::int_>(s)));
+      hl::set_trial_seeds(c, std::move(seeds), "trial_seeds");
+    }
   } catch (const hl::ValidationError& e) {
     throw py::value_error(e.what());
   }
+  trials = c.trials;  // trial_seeds: their number
+  const std::vector<int> traced = trace_indices(trace, trials);
   std::vector<int> all(static_cast<std::size_t>(trials));
   for (int i = 0; i < trials; ++i) all[static_cast<std::size_t>(i)] = i;
   std::vector<std::string> rows(all.size());
@@ -353,12 +360,14 @@ double time_flow(const std::string& system, int lanes, int calls, int repeats) {
 std::string train_doc() {
   std::string d =
       "train(system='brockett', trials=1, seed=1, threads=0, batch=8, frame=False, trace=None, progress=None,\n"
-      "      policy=None, **keys)\n\n"
+      "      policy=None, trial_seeds=None, **keys)\n\n"
       "Learns `trials` learners (as `hybridlearn train`) and returns their results.csv rows as a numpy\n"
       "structured array (a pandas DataFrame with frame=True). trace=i (or a list): also learner i's\n"
       "trace (the columns of train --trace), returned as (results, trace) (or (results, {i: trace})).\n"
       "progress: None (a bar on stderr in a terminal or notebook), False, or a callable(done, total).\n"
       "policy=PATH: also write every learner's final policy there (fly_policy() flies it).\n"
+      "Trial i learns with seed derive_seed(seed, i), whatever `trials` is; trial_seeds=[s, ...] runs\n"
+      "learners with exactly those seeds instead (a results row's seed column reruns that row).\n"
       "Ctrl-C raises hybridlearn.Interrupted (a KeyboardInterrupt) whose .results holds the finished\n"
       "learners. Keys are those of docs/sweeps.md:\n";
   auto section = [&d](const std::string& title, const std::vector<hl::KeySpec>& keys) {
@@ -429,7 +438,7 @@ PYBIND11_MODULE(hybridlearn, m) {
   m.attr("System").attr("__module__") = "hybridlearn";
   m.def("train", &train, py::arg("system") = "brockett", py::arg("trials") = 1, py::arg("seed") = 1, py::arg("threads") = 0,
         py::arg("batch") = 8, py::arg("frame") = false, py::arg("trace") = py::none(), py::arg("progress") = py::none(),
-        py::arg("policy") = py::none(), train_doc().c_str());
+        py::arg("policy") = py::none(), py::arg("trial_seeds") = py::none(), train_doc().c_str());
   m.def("fly_policy", &fly_policy, py::arg("policy"), py::arg("learner") = 0, py::arg("hits") = 100, py::arg("fps") = 30.0,
         py::arg("frame") = false,
         "fly_policy(policy, learner=0, hits=100, fps=30, frame=False)\n\n"

@@ -22,7 +22,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="fig3.png")
     a = ap.parse_args()
-    results, trace = hl.train("brockett", trials=1, seed=hl.derive_seed(1, 0), boundaries=4, controllers=32, mode="value",
+    results, trace = hl.train("brockett", trials=1, seed=1, boundaries=4, controllers=32, mode="value",
                               integrator="analytic", trace=0)
     r = results[0]
     conv = int(r["periodic_iterations"]) if r["periodic"] == 1 else None

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cinttypes>
+#include <cerrno>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -144,6 +145,8 @@ class Parser {
         output(v, c);
       } else if (key == "grid") {
         grid(v, axes);
+      } else if (key == "trial_seeds") {
+        trial_seeds(v, c);
       } else if (const KeySpec* spec = find_key(sweep_root_keys(), key)) {
         root_key(*spec, scalar(v, spec->type, key), line, c);
       } else if (v.is_table()) {
@@ -152,6 +155,15 @@ class Parser {
         fail(line, key, "unknown key (expected one of " + key_names(sweep_root_keys()) +
                             " or the tables [system], [learner], [integrator], [search], [output], [grid])");
       }
+    }
+    if (!c.trial_seeds.empty()) {
+      const int line = line_of(*root.get("trial_seeds"));
+      if (const toml::node* t = root.get("trials"); t && c.trials != static_cast<int>(c.trial_seeds.size()))
+        fail(line_of(*t), "trials", "is " + std::to_string(c.trials) + ", but trial_seeds lists " +
+                                        std::to_string(c.trial_seeds.size()) + " seeds (give one of them)");
+      if (c.seeds == SeedScheme::per_learner)
+        fail(line, "trial_seeds", "lists each trial's seed; seeds = \"per-learner\" cannot be given with it");
+      c.trials = static_cast<int>(c.trial_seeds.size());
     }
     order_axes(axes, c);
     expand(base, axes, c);
@@ -164,6 +176,29 @@ class Parser {
   }
 
  private:
+  // trial_seeds = [5, "17976013367585798959", ...]: integers, or decimal strings for the seeds
+  // above 2^63 that a TOML integer cannot hold.
+  void trial_seeds(const toml::node& v, SweepConfig& c) const {
+    const toml::array* a = v.as_array();
+    if (!a || a->empty()) fail(line_of(v), "trial_seeds", "expected a non-empty array of seeds, got " + type_name(v));
+    for (const toml::node& e : *a) {
+      if (const auto* i = e.as_integer()) {
+        if (i->get() < 0) fail(line_of(e), "trial_seeds", "a seed must be >= 0, got " + std::to_string(i->get()));
+        c.trial_seeds.push_back(static_cast<std::uint64_t>(i->get()));
+        continue;
+      }
+      const auto* str = e.as_string();
+      const std::string text = str ? str->get() : std::string();
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long seed = std::strtoull(text.c_str(), &end, 10);
+      if (text.empty() || text[0] == '-' || *end != '\0' || errno == ERANGE)
+        fail(line_of(e), "trial_seeds", "expected a seed (an integer in [0, 2^64), or one as a decimal string), got " +
+                                            (str ? "'" + text + "'" : type_name(e)));
+      c.trial_seeds.push_back(seed);
+    }
+  }
+
   void output(const toml::node& v, SweepConfig& c) const {
     const toml::table* t = v.as_table();
     if (!t) fail(line_of(v), "output", "expected a table [output], got " + type_name(v));
@@ -311,7 +346,7 @@ std::string fnv1a_hex(const std::string& bytes) {
 }
 
 std::uint64_t SweepConfig::seed_of(int learner) const {
-  if (seeds == SeedScheme::train && trials == 1) return seed;
+  if (!trial_seeds.empty()) return trial_seeds[static_cast<std::size_t>(trial_of(learner))];
   const int index = seeds == SeedScheme::per_learner ? learner : trial_of(learner);
   return derive_seed(seed, static_cast<std::uint64_t>(index));
 }

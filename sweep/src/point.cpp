@@ -170,11 +170,25 @@ void finish_sweep_config(SweepConfig& c) {
   j["name"] = c.name;
   j["seed"] = c.seed;
   j["trials"] = c.trials;
-  j["seeds"] = c.seeds == SeedScheme::per_trial ? "per-trial" : c.seeds == SeedScheme::per_learner ? "per-learner" : "train";
+  j["seeds"] = c.seeds == SeedScheme::per_trial ? "per-trial" : "per-learner";
+  if (!c.trial_seeds.empty()) {  // as text: a seed may not fit a signed 64-bit integer
+    std::vector<std::string> seeds;
+    for (std::uint64_t v : c.trial_seeds) seeds.push_back(std::to_string(v));
+    j["trial_seeds"] = seeds;
+  }
   j["coords"] = c.coord_names;
   j["points"] = std::move(points);
   c.canonical_json = j.dump();
   c.config_hash = fnv1a_hex(c.canonical_json);
+}
+
+void set_trial_seeds(SweepConfig& c, std::vector<std::uint64_t> seeds, const std::string& culprit) {
+  if (seeds.empty()) throw ValidationError(culprit, "needs at least one seed");
+  if (c.seeds == SeedScheme::per_learner)
+    throw ValidationError(culprit, "lists each trial's seed; seeds = \"per-learner\" cannot be given with it");
+  c.trials = static_cast<int>(seeds.size());
+  c.trial_seeds = std::move(seeds);
+  finish_sweep_config(c);
 }
 
 SweepConfig single_point_sweep(Settings settings, std::uint64_t seed, int trials, SeedScheme seeds, int batch,
@@ -199,10 +213,16 @@ const std::vector<KeySpec>& sweep_root_keys() {
     name.default_text = "\"\"";
     KeySpec seeds = key_choice("seeds", {"per-trial", "per-learner"}, "per-trial",
                                "per-trial: every grid point sees the same trials; per-learner: independent");
+    KeySpec trial_seeds{"trial_seeds", KeyType::integer, 0, 18446744073709551615.0};
+    trial_seeds.array = true;
+    trial_seeds.default_text = "[]";
+    trial_seeds.doc = "each trial's seed exactly (integers, or decimal strings above 2^63), e.g. a results.csv row's "
+                      "seed; trials is their number";
     return std::vector<KeySpec>{
         name, key_integer("seed", 1, "base seed; learner seeds derive from it", 0),
         key_integer("trials", 1, "learners per grid point", 1, 10000000), seeds,
-        key_integer("batch", 8, "learners per structure-of-arrays batch (results do not depend on it)", 1, 4096)};
+        key_integer("batch", 8, "learners per structure-of-arrays batch (results do not depend on it)", 1, 4096),
+        trial_seeds};
   }();
   return keys;
 }

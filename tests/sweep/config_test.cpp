@@ -226,7 +226,7 @@ TEST(SweepConfig, WaveResolvesForSearchButLearnersRefuseIt) {
   s["system.name"] = Setting{std::string("serpent"), 0};
   s["system.links"] = Setting{std::int64_t{3}, 0};
   s["system.library"] = Setting{std::string("wave"), 0};
-  const SweepConfig c = single_point_sweep(s, 1, 1, SeedScheme::train, 8);
+  const SweepConfig c = single_point_sweep(s, 1, 1, SeedScheme::per_trial, 8);
   ASSERT_EQ(c.points.size(), 1u);
   EXPECT_EQ(c.points[0].not_learnable_key, "system.library");
   EXPECT_NE(c.points[0].make_problem(1).controllers.inputs.size(), 0);
@@ -238,7 +238,7 @@ TEST(SweepConfig, WaveResolvesForSearchButLearnersRefuseIt) {
     EXPECT_NE(e.reason().find("Zeno trap"), std::string::npos) << e.reason();
   }
   s["system.library"] = Setting{std::string("random"), 0};
-  EXPECT_NO_THROW(check_learnable(single_point_sweep(s, 1, 1, SeedScheme::train, 8)));
+  EXPECT_NO_THROW(check_learnable(single_point_sweep(s, 1, 1, SeedScheme::per_trial, 8)));
 }
 
 }  // namespace hybridlearn

@@ -23,7 +23,7 @@ struct Costs {
 
 // Runs `trials` learners of one train-like point and divides the summed counters by the updates.
 Costs measure(Settings s, int trials) {
-  const SweepConfig c = single_point_sweep(std::move(s), 1, trials, SeedScheme::train, 8);
+  const SweepConfig c = single_point_sweep(std::move(s), 1, trials, SeedScheme::per_trial, 8);
   const LearnerParams& p = c.points.front().params;
   std::vector<int> all;
   for (int i = 0; i < trials; ++i) all.push_back(i);
@@ -117,7 +117,7 @@ TEST(CostCounters, AreTheSameForAnyThreadCountAndBatch) {
   Settings s = serpent_defaults();
   s["learner.max_hits"] = Setting{std::int64_t{1000}, 0};
   auto totals = [&](int threads, int batch) {
-    const SweepConfig c = single_point_sweep(s, 1, 10, SeedScheme::train, batch);
+    const SweepConfig c = single_point_sweep(s, 1, 10, SeedScheme::per_trial, batch);
     std::vector<int> all;
     for (int i = 0; i < 10; ++i) all.push_back(i);
     RunOptions ro;

@@ -17,7 +17,7 @@ namespace hybridlearn {
 namespace {
 
 std::vector<PolicyRecord> train_policies(Settings s, int trials, std::vector<LaneResult>* results = nullptr) {
-  const SweepConfig c = single_point_sweep(std::move(s), 1, trials, SeedScheme::train, 8);
+  const SweepConfig c = single_point_sweep(std::move(s), 1, trials, SeedScheme::per_trial, 8);
   std::vector<int> all;
   for (int i = 0; i < trials; ++i) all.push_back(i);
   std::vector<PolicyRecord> out(static_cast<std::size_t>(trials));

@@ -73,11 +73,9 @@ struct SweepPoint {
 
 
 enum class SeedScheme : std::uint8_t {
-  per_trial,    // seed = derive_seed(seed, trial): every grid point sees the same trials (paired comparisons)
+  per_trial,    // seed = derive_seed(seed, trial): every grid point sees the same trials (paired
+                // comparisons); train's too, so trial t has one seed whatever the trial count
   per_learner,  // seed = derive_seed(seed, learner index): independent trials everywhere
-  // `train`'s: a run of one trial uses the seed itself (`train --seed 5` is learner 5's problem);
-  // more trials are per_trial. Not offered in TOML.
-  train,
 };
 
 struct SweepConfig {
@@ -86,6 +84,9 @@ struct SweepConfig {
   std::uint64_t seed = 1;
   int trials = 1;
   SeedScheme seeds = SeedScheme::per_trial;
+  // When set, trial t's seed is trial_seeds[t] exactly, and trials is its size: any row of a
+  // results.csv runs again alone from the seed in that row (train --trial-seed, trial_seeds = [...]).
+  std::vector<std::uint64_t> trial_seeds;
   int batch = 8;           // learners per structure-of-arrays batch
   std::vector<int> traces;  // learner indices whose per-hit trace is written
   bool wall_time = true;    // write the wall_s column (off: results.csv is bit-identical run to run)
@@ -129,6 +130,10 @@ SweepPoint resolve_point(Settings settings, std::uint64_t probe_seed, SystemCach
 // SweepConfig that a TOML file without a grid gives.
 SweepConfig single_point_sweep(Settings settings, std::uint64_t seed, int trials, SeedScheme seeds, int batch,
                                const SweepLimits& limits = {});
+
+// Sets trial_seeds (and trials to their number) and refreshes the hash; throws
+// ValidationError(culprit, ...) for an empty list or with seeds = per-learner.
+void set_trial_seeds(SweepConfig& c, std::vector<std::uint64_t> seeds, const std::string& culprit);
 
 // Fills canonical_json and config_hash from the resolved points (every sweep, parsed or built).
 void finish_sweep_config(SweepConfig& c);
