@@ -1,7 +1,9 @@
 #pragma once
 // A learner's policy: what a lane needs to fly as it would after learning. Its boundaries
 // (normals, centre, offsets), its controllers and its Q table; the greedy map (V(s)'s argmax,
-// varg) follows from Q and is kept beside it so that a reader without this library can fly it.
+// varg) follows from Q and is kept beside it for readers; flying it is the learner's decision:
+// V's argmax where every controller of E(s) may leave the faces the state is near, else the best
+// of those that may (the corner rule, learner.corner_eps), so a flight may apply another controller.
 // Written to a file by sweep/policy_file.hpp (train --policy, [output] policies), flown by
 // simulate --policy. All matrices row-major.
 #include <string>
