@@ -162,6 +162,10 @@ endforeach()
 if(HYBRIDLEARN_MPI)
   add_test(NAME sweep.mpi_two_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_sweep.sh ${HL}
            ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)
+  # SIGTERM to mpirun and a lost worker rank, each resumed byte-identically (3 ranks, then 2).
+  add_test(NAME sweep.mpi_snapshots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.sh ${HL}
+           ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi_snapshots)
+  set_tests_properties(sweep.mpi_snapshots PROPERTIES RUN_SERIAL TRUE TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(mpi snapshots\\)")
 endif()
 # The robot link end to end through the two CLI processes (tests/robot/robot_cli.sh).
 foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port scooter)

@@ -132,6 +132,57 @@ std::vector<int> shard_learners(const SweepConfig& c, ShardSpec shard) {
   return v;
 }
 
+namespace {
+std::map<std::string, int> shape_ids(const SweepConfig& c) {
+  std::map<std::string, int> shape_id;
+  for (const SweepPoint& p : c.points) shape_id.emplace(p.shape_key, static_cast<int>(shape_id.size()));
+  return shape_id;
+}
+}  // namespace
+
+std::vector<std::vector<int>> training_order(const SweepConfig& c, const std::vector<int>& learners) {
+  std::vector<std::string> integ_keys;
+  auto key_of = [&c](int i) {
+    const IntegratorSpec& s = c.points[static_cast<std::size_t>(c.point_of(i))].integrator;
+    return s.name + "/" + to_string(ConfigValue{s.rtol}) + "/" + to_string(ConfigValue{s.atol});
+  };
+  for (int i : learners)
+    if (std::find(integ_keys.begin(), integ_keys.end(), key_of(i)) == integ_keys.end()) integ_keys.push_back(key_of(i));
+  const std::map<std::string, int> shape_id = shape_ids(c);
+  std::vector<std::vector<int>> out;
+  for (const std::string& ik : integ_keys) {
+    std::vector<int> idx;
+    for (int i : learners)
+      if (key_of(i) == ik) idx.push_back(i);
+    // Keep shapes together so batches fill up (order inside a shape stays by index).
+    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
+      return shape_id.at(c.points[static_cast<std::size_t>(c.point_of(a))].shape_key) <
+             shape_id.at(c.points[static_cast<std::size_t>(c.point_of(b))].shape_key);
+    });
+    out.push_back(std::move(idx));
+  }
+  return out;
+}
+
+std::vector<std::vector<int>> batches_of(const SweepConfig& c, const std::vector<int>& learners, int batch) {
+  if (batch <= 0) batch = c.batch;
+  std::vector<std::vector<int>> out;
+  auto shape_of = [&c](int i) { return c.points[static_cast<std::size_t>(c.point_of(i))].shape_key; };
+  for (const std::vector<int>& idx : training_order(c, learners)) {
+    int lanes = 0;  // as train_parallel cuts its chunks (drivers/src/trainer.cpp chunk_starts)
+    for (std::size_t j = 0; j < idx.size(); ++j) {
+      const int n = c.points[static_cast<std::size_t>(c.point_of(idx[j]))].params.lanes;
+      if (j == 0 || lanes + n > batch || shape_of(idx[j]) != shape_of(idx[j - 1])) {
+        out.emplace_back();
+        lanes = 0;
+      }
+      out.back().push_back(idx[j]);
+      lanes += n;
+    }
+  }
+  return out;
+}
+
 std::string shard_dir(const std::string& out_dir, ShardSpec s) {
   if (s.count <= 1) return out_dir;
   return out_dir + "/shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count);
@@ -148,25 +199,10 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
   check_learnable(c);
   // One train_parallel call per integrator (a worker's integrator serves one kind); within it,
   // learners of different shapes never share a batch.
-  std::vector<std::string> integ_keys, shape_keys;
-  auto key_of = [](const IntegratorSpec& s) { return s.name + "/" + to_string(ConfigValue{s.rtol}) + "/" + to_string(ConfigValue{s.atol}); };
-  for (int i : learners) {
-    const std::string k = key_of(c.points[static_cast<std::size_t>(c.point_of(i))].integrator);
-    if (std::find(integ_keys.begin(), integ_keys.end(), k) == integ_keys.end()) integ_keys.push_back(k);
-  }
-  std::map<std::string, int> shape_id;
-  for (const SweepPoint& p : c.points) shape_id.emplace(p.shape_key, static_cast<int>(shape_id.size()));
+  const std::map<std::string, int> shape_id = shape_ids(c);
   if (o.trace_file.empty() && !o.trace_dir.empty() && !c.traces.empty()) make_dirs(o.trace_dir, "output.traces");
 
-  for (const std::string& ik : integ_keys) {
-    std::vector<int> idx;
-    for (int i : learners)
-      if (key_of(c.points[static_cast<std::size_t>(c.point_of(i))].integrator) == ik) idx.push_back(i);
-    // Keep shapes together so batches fill up (order inside a shape stays by index).
-    std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) {
-      return shape_id.at(c.points[static_cast<std::size_t>(c.point_of(a))].shape_key) <
-             shape_id.at(c.points[static_cast<std::size_t>(c.point_of(b))].shape_key);
-    });
+  for (const std::vector<int>& idx : training_order(c, learners)) {
     const IntegratorSpec& spec = c.points[static_cast<std::size_t>(c.point_of(idx.front()))].integrator;
     const IntegratorFactory factory = make_integrator_factory(spec);
     const std::map<int, double> ceilings = search_ceilings(c, idx, factory, o);

@@ -46,11 +46,19 @@ std::vector<int> read_learners(std::istream& in, const std::string& path, std::s
 SnapshotStore::SnapshotStore(std::string dir, std::string config_hash) : dir_(std::move(dir)), hash_(std::move(config_hash)) {
   std::error_code ec;
   if (!fs::is_directory(dir_, ec)) return;
+  // A temporary file is a write that a kill cut short (a finished one is renamed): never valid.
+  for (const auto& e : fs::directory_iterator(dir_, ec))
+    if (e.path().extension() == ".tmp") fs::remove(e.path(), ec);
+  rescan();
+}
+
+void SnapshotStore::rescan() {
+  std::error_code ec;
+  if (!fs::is_directory(dir_, ec)) return;
+  std::lock_guard<std::mutex> lock(mutex_);
   for (const auto& e : fs::directory_iterator(dir_, ec)) {
     const std::string p = e.path().string();
-    // A temporary file is a write that a kill cut short (a finished one is renamed): never valid.
-    if (e.path().extension() == ".tmp") fs::remove(e.path(), ec);
-    if (e.path().extension() != ".snap") continue;
+    if (e.path().extension() != ".snap" || files_.count(p)) continue;
     std::ifstream in(p, std::ios::binary);
     files_[p] = read_learners(in, p, nullptr);
   }

@@ -100,6 +100,13 @@ struct RunOptions {
   std::function<void(const PolicyRecord& policy)> on_policy;
 };
 
+// The order run_learners trains `learners` in: one list per integrator (in order of first
+// appearance), shapes kept together (stably); and the batches it cuts them into at `batch` lanes
+// (0: the config's). A front end that hands out batches (MPI) hands out these, so that a batch's
+// snapshot is found again whoever resumes it.
+std::vector<std::vector<int>> training_order(const SweepConfig& config, const std::vector<int>& learners);
+std::vector<std::vector<int>> batches_of(const SweepConfig& config, const std::vector<int>& learners, int batch);
+
 // Runs `learners` (indices into the sweep) and calls on_row (serialised) as each finishes.
 using RowCallback = std::function<void(int learner, const std::string& row, const LaneResult& result)>;
 void run_learners(const SweepConfig& config, const std::vector<int>& learners, const RunOptions& options,

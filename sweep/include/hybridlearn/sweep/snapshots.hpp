@@ -29,6 +29,9 @@ class SnapshotStore {
   bool restore(const std::vector<int>& learners, LearnerBatch& batch);
   // Deletes the snapshots whose learners are all done (results.csv holds them).
   void prune(const std::function<bool(int learner)>& done);
+  // Reads the names of the snapshots in dir again, leaving temporary files alone: for a store
+  // that prunes what other processes save (MPI rank 0; their writes may be in flight).
+  void rescan();
   long saves() const;
   std::size_t bytes_last() const;  // size of the last file written
 
