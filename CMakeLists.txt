@@ -191,7 +191,7 @@ endif()
 set_source_files_properties(sweep/src/runner.cpp cli/main.cpp PROPERTIES COMPILE_DEFINITIONS
   "HYBRIDLEARN_VERSION=\"${PROJECT_VERSION}\";HYBRIDLEARN_GIT_COMMIT=\"${HYBRIDLEARN_GIT_COMMIT}\"")
 
-add_executable(hybridlearn_cli cli/main.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp
+add_executable(hybridlearn_cli cli/main.cpp cli/completion.cpp cli/mpi_sweep.cpp cli/robot.cpp cli/robot_emulator.cpp cli/schema_flags.cpp cli/simulate.cpp
                               cli/sweep.cpp cli/train.cpp cli/search.cpp)
 set_target_properties(hybridlearn_cli PROPERTIES OUTPUT_NAME hybridlearn RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}
                                                  UNITY_BUILD ${HYBRIDLEARN_UNITY})

@@ -20,6 +20,7 @@
 #include "robot.hpp"
 #include "robot_emulator.hpp"
 #include "simulate.hpp"
+#include "completion.hpp"
 #include "sweep.hpp"
 #include "search.hpp"
 #include "train.hpp"
@@ -108,7 +109,9 @@ int main(int argc, char** argv) {
   auto* help = app.add_subcommand("help", "Reference: `hybridlearn help keys` prints every key with its type, default and "
                                           "range; `hybridlearn help columns` every column of results.csv");
   std::string topic;
-  help->add_option("topic", topic, "keys or columns")->required()->check(CLI::IsMember({"keys", "columns"}));
+  help->add_option("topic", topic, "keys, columns, or completion (a bash completion script: source <(hybridlearn help completion))")
+      ->required()
+      ->check(CLI::IsMember({"keys", "columns", "completion"}));
   hl::cli::SimulateOptions so;
   auto* sim = app.add_subcommand("simulate", "Replay a controller sequence, or fly a learned policy file (--policy), and print the states");
   hl::cli::add_simulate_options(*sim, so);
@@ -140,7 +143,12 @@ int main(int argc, char** argv) {
     hl::active_simd_target();  // a bad HYBRIDLEARN_SIMD fails here, before any work
     if (*train) return hl::cli::run_train(o);
     if (*search) return hl::cli::run_search(sco);
-    if (*help) return std::printf("%s", (topic == "keys" ? hl::keys_markdown() : hl::results_markdown()).c_str()) < 0;
+    if (*help) {
+      const std::string text = topic == "keys" ? hl::keys_markdown()
+                               : topic == "columns" ? hl::results_markdown()
+                                                    : hl::cli::bash_completion(app);
+      return std::printf("%s", text.c_str()) < 0;
+    }
     if (*sim) return hl::cli::run_simulate(so);
     if (*sweep) return hl::cli::run_sweep_command(swo);
     if (*merge) return hl::cli::run_merge_command(mo);

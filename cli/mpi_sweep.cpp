@@ -95,6 +95,7 @@ void mpi_worker(const SweepConfig& config, const SweepOptions& o, const std::str
   ro.snapshots = &store;
   ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : config.snapshot_interval_s;
   ro.snapshot_now = o.snapshot_now;
+  write_policies_into(config, dir, ro);
   std::string rows;  // "index\nrow" of the batch that is finishing
   ro.after_batch = [&rows](long restored_hits) {
     send_string(std::to_string(restored_hits) + "\n" + rows, 0, kResult);

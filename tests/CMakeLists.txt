@@ -6,6 +6,22 @@ file(GLOB system_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/systems/*_t
 # docs/reliability.md, "CI time"); the libraries they test keep every check.
 set(HYBRIDLEARN_TEST_CXX_FLAGS "" CACHE STRING "Extra compiler flags for the test programs")
 separate_arguments(hybridlearn_test_flags UNIX_COMMAND "${HYBRIDLEARN_TEST_CXX_FLAGS}")
+# The CI's ThreadSanitizer run (configure preset tsan-threads) builds only the tests of the code
+# that runs on several threads, and no other test: its whole build is what it runs.
+set(HYBRIDLEARN_TEST_SUBSET "" CACHE STRING "threads: only the multi-threaded code's tests (the CI TSan run)")
+set(thread_test_sources drivers/trainer_test.cpp drivers/policy_search_test.cpp integrators/snapshot_test.cpp
+    sweep/cost_counters_test.cpp sweep/policy_file_test.cpp sweep/runner_test.cpp)
+if(HYBRIDLEARN_TEST_SUBSET STREQUAL "threads")
+  add_executable(hybridlearn_tests ${thread_test_sources})
+  target_include_directories(hybridlearn_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
+                        SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
+  target_compile_options(hybridlearn_tests PRIVATE ${hybridlearn_test_flags})
+  gtest_discover_tests(hybridlearn_tests DISCOVERY_TIMEOUT 60)
+  return()
+elseif(HYBRIDLEARN_TEST_SUBSET)
+  message(FATAL_ERROR "HYBRIDLEARN_TEST_SUBSET: unknown value '${HYBRIDLEARN_TEST_SUBSET}' (expected threads, or empty)")
+endif()
 add_executable(hybridlearn_tests ${system_tests}
   core/batch_test.cpp
   core/boundary_set_test.cpp
@@ -217,6 +233,8 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set_tests_properties(sweep.storage_faults_inject PROPERTIES RUN_SERIAL TRUE TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "PASS \\(storage faults injected\\)")
 endif()
+add_test(NAME cli.completion COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/completion.sh ${HL})
+set_tests_properties(cli.completion PROPERTIES PASS_REGULAR_EXPRESSION "PASS \\(completion\\)")
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)
 set_tests_properties(cli.bad_inputs PROPERTIES PASS_REGULAR_EXPRESSION "bad inputs: [0-9]+ passed, 0 failed" TIMEOUT 300)
 

@@ -206,6 +206,8 @@ class Parser {
       const std::string okey(ok.str());
       if (okey == "wall_time") {
         c.wall_time = std::get<bool>(scalar(ov, KeyType::boolean, "output.wall_time"));
+      } else if (okey == "policies") {
+        c.policies = std::get<bool>(scalar(ov, KeyType::boolean, "output.policies"));
       } else if (okey == "snapshot_interval") {
         const ConfigValue v = scalar(ov, KeyType::real, "output.snapshot_interval");
         try {

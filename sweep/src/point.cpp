@@ -236,6 +236,8 @@ const std::vector<KeySpec>& sweep_output_keys() {
     return std::vector<KeySpec>{traces,
                                 key_bool("wall_time", true, "write the wall_s column (false: results.csv is "
                                                             "bit-identical run to run)"),
+                                key_bool("policies", false, "write each finished learner's final policy to "
+                                                            "policies/learner-<i>.json (simulate --policy flies it)"),
                                 key_real("snapshot_interval", 60.0,
                                          "seconds between in-flight snapshots of running batches (0: only on SIGTERM/SIGINT); "
                                          "--snapshot-interval overrides it",

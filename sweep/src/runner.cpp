@@ -183,6 +183,14 @@ std::vector<std::vector<int>> batches_of(const SweepConfig& c, const std::vector
   return out;
 }
 
+void write_policies_into(const SweepConfig& c, const std::string& dir, RunOptions& o) {
+  if (!c.policies) return;
+  make_dirs(dir + "/policies", "output.policies");
+  o.on_policy = [dir](const PolicyRecord& r) {
+    write_policies(dir + "/policies/learner-" + std::to_string(r.learner) + ".json", {r});
+  };
+}
+
 std::string shard_dir(const std::string& out_dir, ShardSpec s) {
   if (s.count <= 1) return out_dir;
   return out_dir + "/shard-" + std::to_string(s.index) + "-of-" + std::to_string(s.count);
@@ -393,6 +401,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
     ro.snapshots = &snapshots;
     ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : c.snapshot_interval_s;
     ro.snapshot_now = o.snapshot_now;
+    write_policies_into(c, dir, ro);
     ro.after_batch = [&](long restored_hits) {
       w.updates -= restored_hits;  // this call's updates: a resumed batch's restored hits were run before
       if (w.flush_if_due()) snapshots.prune(in_results);

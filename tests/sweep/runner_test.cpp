@@ -149,6 +149,37 @@ wall_time = false
   EXPECT_EQ(read_results(eight + "/results.csv", "", 6, false).rows.size(), 6u);
 }
 
+// [output] policies: every row's learner has its policy file, with that row's seed and greedy
+// rate, and the file flies.
+TEST_F(SweepRunner, PoliciesAreWrittenBesideTheirRows) {
+  const SweepConfig c = parse_sweep_config_text(R"(name = "policies"
+seed = 4
+trials = 3
+[system]
+name = "brockett"
+[learner]
+max_hits = 1500
+post_convergence_hits = 100
+eval_hits = 100
+[output]
+wall_time = false
+policies = true
+)", "policies.toml");
+  const std::string d = fresh_dir("policies");
+  run(c, d, 2, 2);
+  const ResultsTable t = read_results(d + "/results.csv", "", 3, false);
+  ASSERT_EQ(t.rows.size(), 3u);
+  for (const auto& [i, row] : t.rows) {
+    const LaneResult r = parse_result_row(split_csv_line(row.substr(0, row.size() - 1)), 0, false);
+    const std::vector<PolicyRecord> p = read_policies(d + "/policies/learner-" + std::to_string(i) + ".json");
+    ASSERT_EQ(p.size(), 1u);
+    EXPECT_EQ(p[0].learner, i);
+    EXPECT_EQ(p[0].seed, r.seed);
+    EXPECT_EQ(p[0].greedy_rate, r.greedy_rate);
+    EXPECT_TRUE(fly_policy(p[0], FlightOptions{20, 10}).failure.empty());
+  }
+}
+
 TEST_F(SweepRunner, CancelledThenResumedEqualsUninterrupted) {
   const std::string d = fresh_dir("cancel");
   std::atomic<bool> stop{false};

@@ -90,6 +90,7 @@ struct SweepConfig {
   int batch = 8;           // learners per structure-of-arrays batch
   std::vector<int> traces;  // learner indices whose per-hit trace is written
   bool wall_time = true;    // write the wall_s column (off: results.csv is bit-identical run to run)
+  bool policies = false;    // write each finished learner's policy to policies/learner-<i>.json
   // Seconds between in-flight snapshots of running batches (sweep/snapshots.hpp); 0: only on
   // SIGTERM / SIGINT. Not part of the config hash: it changes no result.
   double snapshot_interval_s = 60.0;

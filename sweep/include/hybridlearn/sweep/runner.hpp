@@ -3,6 +3,8 @@
 //   results.csv    one row per finished learner, sorted by index (sweep/results.hpp)
 //   manifest.json  the parsed config, version, git commit, machine, threads, times, totals
 //   traces/learner-<i>.csv  per-hit traces of the learners named in [output] traces
+//   policies/learner-<i>.json  with [output] policies = true: each learner's final policy
+//                  (sweep/policy_file.hpp), written before its row
 // Both files are replaced atomically (temp file + rename) at most every flush_interval_s while
 // learners finish, and at the end, so a crash loses at most that much finished work and never
 // leaves a torn row. --resume reads results.csv back, checks it belongs to the same configuration
@@ -138,6 +140,9 @@ class SweepWriter {
   std::map<int, std::string> rows_;
   double last_flush_ = 0;
 };
+
+// With [output] policies: options.on_policy writes each learner's policy into dir/policies.
+void write_policies_into(const SweepConfig& config, const std::string& dir, RunOptions& options);
 
 // Joins shard directories (each holding results.csv + manifest.json of the same config hash and
 // shard count, together covering every learner exactly once) into out_dir. A directory given
