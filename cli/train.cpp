@@ -1,6 +1,10 @@
 #include "train.hpp"
 
 #include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -212,28 +216,62 @@ void add_problem_options(CLI::App& sub, TrainOptions& o) {
 }
 
 namespace {
-// "train: 5/16 learners done, 12 s" on stderr as learners finish, for runs of more than one:
-// redrawn in place (at most once a second) on a terminal, a line every 10 s otherwise.
+// Progress on stderr while train runs: the boundary hits the batches have taken (counted as they
+// happen, TrainControl::hits) against the most the run can take, learners done, and the time left
+// at that pace. Learners that converge stop early, so the count and the time left are bounds.
+// A bar redrawn every second on a terminal, a line every 10 s otherwise; nothing before then.
 class TrainProgress {
  public:
-  explicit TrainProgress(int total) : total_(total), tty_(::isatty(STDERR_FILENO) != 0) {}
-  void learner_done(double elapsed_s) {
-    ++done_;
-    if (total_ < 2 || elapsed_s - last_ < (tty_ ? 1.0 : 10.0)) return;
-    last_ = elapsed_s;
-    std::fprintf(stderr, tty_ ? "\rtrain: %d/%d learners done, %.0f s   " : "train: %d/%d learners done, %.0f s\n", done_,
-                 total_, elapsed_s);
-    shown_ = true;
-    std::fflush(stderr);
-  }
-  void finish() const {
+  TrainProgress(int total, long most_hits)
+      : total_(total), most_(std::max(1L, most_hits)), tty_(::isatty(STDERR_FILENO) != 0),
+        thread_([this] { loop(); }) {}
+  ~TrainProgress() { finish(); }
+  std::atomic<long> hits{0};
+  void learner_done() { ++done_; }
+  void finish() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (stop_) return;
+      stop_ = true;
+    }
+    wake_.notify_all();
+    thread_.join();
     if (shown_ && tty_) std::fputc('\n', stderr);
   }
 
  private:
-  int total_, done_ = 0;
-  bool tty_, shown_ = false;
-  double last_ = 0.0;
+  void loop() {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto period = std::chrono::seconds(tty_ ? 1 : 10);
+    std::unique_lock<std::mutex> lock(mutex_);
+    while (!wake_.wait_for(lock, period, [this] { return stop_; }))
+      show(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  void show(double elapsed) {
+    const long h = hits.load(std::memory_order_relaxed);
+    const double frac = std::min(1.0, static_cast<double>(h) / static_cast<double>(most_));
+    const double left = frac > 0.0 ? elapsed * (1.0 - frac) / frac : 0.0;
+    if (tty_) {
+      const int filled = static_cast<int>(frac * 20.0);
+      std::fprintf(stderr, "\rtrain: [%s%s] %3.0f %% of <= %.3g hits, %d/%d learners done, %.0f s, <= %.0f s left   ",
+                   std::string(static_cast<std::size_t>(filled), '#').c_str(),
+                   std::string(static_cast<std::size_t>(20 - filled), '.').c_str(), 100.0 * frac,
+                   static_cast<double>(most_), done_.load(), total_, elapsed, left);
+    } else {
+      std::fprintf(stderr, "train: %ld of at most %ld hits (%.0f %%, %.3g hits/s), %d/%d learners done, %.0f s, "
+                   "at most %.0f s left\n", h, most_, 100.0 * frac, static_cast<double>(h) / elapsed, done_.load(),
+                   total_, elapsed, left);
+    }
+    std::fflush(stderr);
+    shown_ = true;
+  }
+  int total_;
+  long most_;
+  bool tty_, shown_ = false, stop_ = false;
+  std::atomic<int> done_{0};
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::thread thread_;
 };
 }  // namespace
 
@@ -285,11 +323,13 @@ int run_train(const TrainOptions& o) {
               static_cast<unsigned long long>(c.seed), c.trials);
   std::fflush(stdout);
   const auto t0 = std::chrono::steady_clock::now();
-  TrainProgress progress(c.trials);
+  const long per_learner = (p.max_hits + p.eval_burn_in_hits + p.eval_hits) * p.lanes;
+  TrainProgress progress(c.trials, per_learner * c.trials);
+  ro.hits = &progress.hits;
   run_learners(c, all, ro, [&](int i, const std::string& row, const LaneResult& r) {
     results[static_cast<std::size_t>(i)] = r;
     rows[static_cast<std::size_t>(i)] = row;
-    progress.learner_done(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    progress.learner_done();
   });
   progress.finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

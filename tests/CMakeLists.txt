@@ -64,6 +64,12 @@ target_precompile_headers(hybridlearn_tests PRIVATE <gtest/gtest.h> <Eigen/Dense
 target_link_libraries(hybridlearn_tests PRIVATE hybridlearn GTest::gtest_main hybridlearn_warnings
                       SUNDIALS::cvode_shared SUNDIALS::nvecserial_shared SUNDIALS::sunnonlinsolfixedpoint_shared)
 target_compile_options(hybridlearn_tests PRIVATE ${hybridlearn_test_flags})
+# Unity-built with the layers in the sanitizer presets (CI time), but for the files whose
+# file-local helpers share names with another file's (a unity file would see both; the rest compile together in any grouping: checked with all of them in one).
+set_target_properties(hybridlearn_tests PROPERTIES UNITY_BUILD ${HYBRIDLEARN_UNITY})
+set_source_files_properties(core/lane_faults_test.cpp integrators/best_window_test.cpp integrators/cvode_session_test.cpp
+  integrators/dopri_test.cpp integrators/simulator_test.cpp integrators/snapshot_test.cpp sweep/config_test.cpp
+  sweep/policy_file_test.cpp sweep/results_test.cpp sweep/runner_test.cpp PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 gtest_discover_tests(hybridlearn_tests DISCOVERY_TIMEOUT 60)
 
 # The command line: bad input exits non-zero with a message naming the culprit; good input works.
@@ -179,9 +185,13 @@ if(HYBRIDLEARN_MPI)
   add_test(NAME sweep.mpi_two_ranks COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_sweep.sh ${HL}
            ${CMAKE_CURRENT_SOURCE_DIR}/sweep/determinism.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi)
   # SIGTERM to mpirun and a lost worker rank, each resumed byte-identically (3 ranks, then 2).
-  add_test(NAME sweep.mpi_snapshots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.sh ${HL}
-           ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi_snapshots)
-  set_tests_properties(sweep.mpi_snapshots PROPERTIES RUN_SERIAL TRUE TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(mpi snapshots\\)")
+  # Release only: under ASan its five serpent sweeps took 215 s of CI (run serially), with leak
+  # checking off for Open MPI; the batch and snapshot code it drives is ASan-tested without MPI.
+  if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
+    add_test(NAME sweep.mpi_snapshots COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.sh ${HL}
+             ${CMAKE_CURRENT_SOURCE_DIR}/sweep/mpi_snapshots.toml ${CMAKE_CURRENT_BINARY_DIR}/sweep_mpi_snapshots)
+    set_tests_properties(sweep.mpi_snapshots PROPERTIES RUN_SERIAL TRUE TIMEOUT 300 PASS_REGULAR_EXPRESSION "PASS \\(mpi snapshots\\)")
+  endif()
 endif()
 # The robot link end to end through the two CLI processes (tests/robot/robot_cli.sh).
 foreach(case learn corrupt bad_reading_every silent hangup stuck_sensor no_port scooter)
@@ -233,6 +243,8 @@ if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize")
   set_tests_properties(sweep.storage_faults_inject PROPERTIES RUN_SERIAL TRUE TIMEOUT 300
                        PASS_REGULAR_EXPRESSION "PASS \\(storage faults injected\\)")
 endif()
+add_test(NAME cli.progress COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/progress.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/progress)
+set_tests_properties(cli.progress PROPERTIES TIMEOUT 120 PASS_REGULAR_EXPRESSION "PASS \\(progress\\)")
 add_test(NAME cli.completion COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/completion.sh ${HL})
 set_tests_properties(cli.completion PROPERTIES PASS_REGULAR_EXPRESSION "PASS \\(completion\\)")
 add_test(NAME cli.bad_inputs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli/bad_inputs.sh ${HL} ${CMAKE_CURRENT_BINARY_DIR}/bad_inputs)

@@ -114,6 +114,7 @@ void Learner::on_hits(LearnerBatch& b, std::span<const int> lanes) {
   const int no = sh.n_ode(), m = sh.n_input, np = sh.n_params;
   const int nh = static_cast<int>(lanes.size());
   if (nh == 0) return;
+  if (control_ && control_->hits) control_->hits->fetch_add(nh, std::memory_order_relaxed);
   // Rates at the crossings (one flow call for all of them): they give the probe's dR / dp. When
   // a compact call would cost as many blocks of lanes as the whole batch, the whole batch's flow
   // in place, without the gathers (a lane's rate is the same either way).

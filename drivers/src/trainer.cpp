@@ -167,7 +167,8 @@ std::vector<LaneResult> train_parallel(const LearnerSource& src, const Integrato
     }
     TrainControl control;
     long restored_hits = 0;  // hits learned before the snapshot this chunk resumed from
-    const bool controlled = opt.save || opt.snapshot_now;
+    const bool controlled = opt.save || opt.snapshot_now || opt.hits;
+    control.hits = opt.hits;
     if (opt.save) {
       control.save = [&](const LearnerBatch& b) { opt.save(lo, hi, b); };
       control.interval_s = opt.snapshot_interval_s;

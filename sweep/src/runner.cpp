@@ -237,6 +237,7 @@ void run_learners(const SweepConfig& c, const std::vector<int>& learners, const 
       po.snapshot_interval_s = o.snapshot_interval_s;
     }
     po.snapshot_now = o.snapshot_now;  // without a store it only stops the running batches
+    po.hits = o.hits;
     std::map<int, std::unique_ptr<CsvTrace>> traces;  // by position j
     for (std::size_t j = 0; j < idx.size(); ++j)
       if (const std::string path = trace_path_of(c, o, idx[j]); !path.empty())

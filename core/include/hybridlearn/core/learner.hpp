@@ -49,6 +49,9 @@ struct TrainControl {
   bool resumed = false;                    // the batch was loaded from a snapshot: do not start it again
   bool stopped = false;                    // out: stopped after a `now` save (its results are incomplete)
   long saves = 0;                          // out: snapshots written
+  // Optional: every boundary hit the batch processes (learning and evaluation) is added here, one
+  // relaxed add per step of the batch, so a progress line can count work while batches run.
+  std::atomic<long>* hits = nullptr;
 };
 
 class Learner final : public HitHandler {

@@ -53,6 +53,8 @@ struct ParallelOptions {
   std::function<void(int lo, int hi, const LearnerBatch& batch)> save;
   double snapshot_interval_s = 0.0;
   const std::atomic<bool>* snapshot_now = nullptr;
+  // Optional: every boundary hit of every batch is counted here as it happens (TrainControl::hits).
+  std::atomic<long>* hits = nullptr;
 };
 
 // Trains every learner of `source`; result i belongs to learner i. `trace` (optional) sees the

@@ -98,6 +98,7 @@ struct RunOptions {
   std::function<void(long restored_hits)> after_batch;
   double snapshot_interval_s = 0.0;
   const std::atomic<bool>* snapshot_now = nullptr;  // without `snapshots`: stop the running batches
+  std::atomic<long>* hits = nullptr;  // optional: every boundary hit counted as it happens (progress)
   // Optional: each finished learner's policy (sweep/policy_file.hpp), serialised, before its row.
   std::function<void(const PolicyRecord& policy)> on_policy;
 };
