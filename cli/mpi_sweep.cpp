@@ -87,15 +87,8 @@ void mpi_worker(const SweepConfig& config, const SweepOptions& o, const std::str
   MPI_Barrier(MPI_COMM_WORLD);  // rank 0 has made the directory and pruned the stale snapshots
   SnapshotStore store(dir + "/snapshots", config.config_hash);
   MPI_Barrier(MPI_COMM_WORLD);  // every rank's store cleared the cut-short writes before any saves
-  RunOptions ro;
-  ro.threads = o.threads;
+  RunOptions ro = sweep_run_options(config, o, dir, store);
   ro.batch = batch;
-  ro.trace_dir = dir + "/traces";
-  ro.cancel = o.cancel;
-  ro.snapshots = &store;
-  ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : config.snapshot_interval_s;
-  ro.snapshot_now = o.snapshot_now;
-  write_policies_into(config, dir, ro);
   std::string rows;  // "index\nrow" of the batch that is finishing
   ro.after_batch = [&rows](long restored_hits) {
     send_string(std::to_string(restored_hits) + "\n" + rows, 0, kResult);

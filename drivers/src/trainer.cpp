@@ -26,22 +26,6 @@ struct ChunkTrace final : TraceSink {
   }
 };
 
-// Chunk boundaries: learners until the chunk holds chunk_lanes lanes (a learner with more lanes
-// is a chunk of its own), and wherever the group changes.
-std::vector<int> chunk_starts(const LearnerSource& src, int chunk_lanes) {
-  std::vector<int> starts;
-  for (int i = 0, lanes = 0; i < src.count; ++i) {
-    const int n = src.params(i).lanes;
-    if (i == 0 || lanes + n > chunk_lanes || (src.group && src.group(i) != src.group(i - 1))) {
-      starts.push_back(i);
-      lanes = 0;
-    }
-    lanes += n;
-  }
-  starts.push_back(src.count);
-  return starts;
-}
-
 // A chunk's lanes: learner j (of the chunk) has params.lanes of them, from lane first[j] on, all
 // with its problem; its first lane has its seed, lane g > 0 of it derive_seed(seed, g).
 struct ChunkLanes {
@@ -132,6 +116,22 @@ LaneResult group_result(LearnerBatch& b, const ChunkLanes& c, int j) {
 }
 
 }  // namespace
+
+// Chunk boundaries: learners until the chunk holds chunk_lanes lanes (a learner with more lanes
+// is a chunk of its own), and wherever the group changes.
+std::vector<int> chunk_starts(const LearnerSource& src, int chunk_lanes) {
+  std::vector<int> starts;
+  for (int i = 0, lanes = 0; i < src.count; ++i) {
+    const int n = src.params(i).lanes;
+    if (i == 0 || lanes + n > chunk_lanes || (src.group && src.group(i) != src.group(i - 1))) {
+      starts.push_back(i);
+      lanes = 0;
+    }
+    lanes += n;
+  }
+  starts.push_back(src.count);
+  return starts;
+}
 
 std::vector<LaneResult> train_parallel(const LearnerSource& src, const IntegratorFactory& make_integrator,
                                        const ParallelOptions& opt, TraceSink* trace) {

@@ -165,30 +165,39 @@ std::vector<std::vector<int>> training_order(const SweepConfig& c, const std::ve
 }
 
 std::vector<std::vector<int>> batches_of(const SweepConfig& c, const std::vector<int>& learners, int batch) {
-  if (batch <= 0) batch = c.batch;
+  const std::map<std::string, int> shape_id = shape_ids(c);
   std::vector<std::vector<int>> out;
-  auto shape_of = [&c](int i) { return c.points[static_cast<std::size_t>(c.point_of(i))].shape_key; };
   for (const std::vector<int>& idx : training_order(c, learners)) {
-    int lanes = 0;  // as train_parallel cuts its chunks (drivers/src/trainer.cpp chunk_starts)
-    for (std::size_t j = 0; j < idx.size(); ++j) {
-      const int n = c.points[static_cast<std::size_t>(c.point_of(idx[j]))].params.lanes;
-      if (j == 0 || lanes + n > batch || shape_of(idx[j]) != shape_of(idx[j - 1])) {
-        out.emplace_back();
-        lanes = 0;
-      }
-      out.back().push_back(idx[j]);
-      lanes += n;
-    }
+    const auto point = [&](int j) -> const SweepPoint& {
+      return c.points[static_cast<std::size_t>(c.point_of(idx[static_cast<std::size_t>(j)]))];
+    };
+    LearnerSource src;  // the learners' cut only: what run_learners hands train_parallel
+    src.count = static_cast<int>(idx.size());
+    src.params = [&](int j) { return point(j).params; };
+    src.group = [&](int j) { return shape_id.at(point(j).shape_key); };
+    const std::vector<int> starts = chunk_starts(src, batch > 0 ? batch : c.batch);
+    for (std::size_t k = 0; k + 1 < starts.size(); ++k)
+      out.emplace_back(idx.begin() + starts[k], idx.begin() + starts[k + 1]);
   }
   return out;
 }
 
-void write_policies_into(const SweepConfig& c, const std::string& dir, RunOptions& o) {
-  if (!c.policies) return;
-  make_dirs(dir + "/policies", "output.policies");
-  o.on_policy = [dir](const PolicyRecord& r) {
-    write_policies(dir + "/policies/learner-" + std::to_string(r.learner) + ".json", {r});
-  };
+RunOptions sweep_run_options(const SweepConfig& c, const SweepOptions& o, const std::string& dir, SnapshotStore& snapshots) {
+  RunOptions ro;
+  ro.threads = o.threads;
+  ro.batch = o.batch;
+  ro.trace_dir = dir + "/traces";
+  ro.cancel = o.cancel;
+  ro.snapshots = &snapshots;
+  ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : c.snapshot_interval_s;
+  ro.snapshot_now = o.snapshot_now;
+  if (c.policies) {
+    make_dirs(dir + "/policies", "output.policies");
+    ro.on_policy = [dir](const PolicyRecord& r) {
+      write_policies(dir + "/policies/learner-" + std::to_string(r.learner) + ".json", {r});
+    };
+  }
+  return ro;
 }
 
 std::string shard_dir(const std::string& out_dir, ShardSpec s) {
@@ -394,15 +403,7 @@ SweepSummary run_sweep(const SweepConfig& c, const SweepOptions& o) {
   const auto in_results = [&w](int i) { return w.has(i); };
   snapshots.prune(in_results);
   if (!todo.empty()) {
-    RunOptions ro;
-    ro.threads = o.threads;
-    ro.batch = o.batch;
-    ro.trace_dir = dir + "/traces";
-    ro.cancel = o.cancel;
-    ro.snapshots = &snapshots;
-    ro.snapshot_interval_s = o.snapshot_interval_s >= 0.0 ? o.snapshot_interval_s : c.snapshot_interval_s;
-    ro.snapshot_now = o.snapshot_now;
-    write_policies_into(c, dir, ro);
+    RunOptions ro = sweep_run_options(c, o, dir, snapshots);
     ro.after_batch = [&](long restored_hits) {
       w.updates -= restored_hits;  // this call's updates: a resumed batch's restored hits were run before
       if (w.flush_if_due()) snapshots.prune(in_results);

@@ -57,6 +57,11 @@ struct ParallelOptions {
   std::atomic<long>* hits = nullptr;
 };
 
+// Where train_parallel cuts `source` into chunks: the first learner of each chunk, then
+// source.count. A chunk holds learners until it has chunk_lanes lanes (a learner with more lanes
+// is a chunk of its own), and a new group starts a new chunk.
+std::vector<int> chunk_starts(const LearnerSource& source, int chunk_lanes);
+
 // Trains every learner of `source`; result i belongs to learner i. `trace` (optional) sees the
 // rows of learner 0 only.
 std::vector<LaneResult> train_parallel(const LearnerSource& source, const IntegratorFactory& make_integrator,

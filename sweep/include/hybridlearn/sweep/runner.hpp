@@ -142,8 +142,11 @@ class SweepWriter {
   double last_flush_ = 0;
 };
 
-// With [output] policies: options.on_policy writes each learner's policy into dir/policies.
-void write_policies_into(const SweepConfig& config, const std::string& dir, RunOptions& options);
+// A sweep directory's run options (run_sweep's, and each MPI worker's): threads, batch, traces in
+// dir/traces, cancellation, snapshots in `snapshots` at the interval, and with [output] policies
+// each learner's policy in dir/policies.
+RunOptions sweep_run_options(const SweepConfig& config, const SweepOptions& options, const std::string& dir,
+                             SnapshotStore& snapshots);
 
 // Joins shard directories (each holding results.csv + manifest.json of the same config hash and
 // shard count, together covering every learner exactly once) into out_dir. A directory given
